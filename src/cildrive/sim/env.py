@@ -1,0 +1,145 @@
+"""The Gymnasium environment: one vehicle, its front camera, a route through a scene.
+
+Observation (a dict):
+    ``image``   uint8 (H, W, 3), the front camera, row 0 at the top
+    ``speed``   float32 (1,), the vehicle's speed [m/s]
+    ``purpose`` int in 0..3, the driving purpose (:class:`cildrive.purposes.DrivingPurpose`);
+                ``follow`` unless a purpose provider is set (``env.unwrapped.batch``)
+Action (float32):
+    ``[steer]`` or ``[steer, target_speed_mps]`` (``SimConfig.action_mode``); ``steer`` in
+    -1 .. 1 is -540 .. 540 degrees at the steering wheel, positive to the left.
+Reward: metres of route progress in the step, minus ``crash_penalty`` on a crash.
+Terminated: a crash or the end of the route; truncated: the timeout.
+``info``: pose [x, y, yaw], speed, progress, route completion, lateral error, outcome,
+crash details (what was hit, where), start id, purpose.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import fields, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from cildrive.errors import ConfigError
+from cildrive.purposes import DrivingPurpose
+from cildrive.sim.batch import DriveBatch
+from cildrive.sim.camera import CameraConfig
+from cildrive.sim.config import ActionMode, SimConfig
+from cildrive.sim.scene import Scene
+from cildrive.sim.vehicle import VehicleParams
+
+SceneSource = str | os.PathLike[str] | Scene
+
+
+def resolve_scene(scene: SceneSource) -> Scene:
+    """A Scene object, a built-in scene name, or a scene file path -> a Scene."""
+    if isinstance(scene, Scene):
+        return scene
+    from cildrive.sim.scene_io import load_scene
+
+    return load_scene(scene)
+
+
+def make_config(config: SimConfig | dict[str, Any] | None = None, **overrides: Any) -> SimConfig:
+    """A SimConfig from a config, a dict of its fields (nested dicts for camera and
+    vehicle allowed), and keyword overrides on top."""
+    base = config if isinstance(config, SimConfig) else SimConfig()
+    values = dict(config) if isinstance(config, dict) else {}
+    values.update(overrides)
+    known = {f.name for f in fields(SimConfig)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"sim: unknown key(s) {unknown}; known: {sorted(known)}")
+    for key, cls in (("camera", CameraConfig), ("vehicle", VehicleParams)):
+        if isinstance(values.get(key), dict):
+            sub = values[key]
+            sub_known = {f.name for f in fields(cls)}
+            bad = sorted(set(sub) - sub_known)
+            if bad:
+                raise ConfigError(f"sim.{key}: unknown key(s) {bad}; known: {sorted(sub_known)}")
+            values[key] = replace(getattr(base, key), **sub)
+    if "action_mode" in values:
+        try:
+            values["action_mode"] = ActionMode(values["action_mode"])
+        except ValueError:
+            raise ConfigError(
+                f"sim.action_mode: one of {[m.value for m in ActionMode]}, "
+                f"got {values['action_mode']!r}"
+            ) from None
+    return replace(base, **values)
+
+
+def observation_space(config: SimConfig) -> spaces.Dict:
+    cam = config.camera
+    return spaces.Dict(
+        {
+            "image": spaces.Box(0, 255, (cam.height, cam.width, 3), dtype=np.uint8),
+            "speed": spaces.Box(0.0, config.vehicle.max_speed_mps, (1,), dtype=np.float32),
+            "purpose": spaces.Discrete(len(DrivingPurpose)),
+        }
+    )
+
+
+def action_space(config: SimConfig) -> spaces.Box:
+    if config.action_mode is ActionMode.STEER:
+        return spaces.Box(-1.0, 1.0, (1,), dtype=np.float32)
+    return spaces.Box(
+        np.array([-1.0, 0.0], dtype=np.float32),
+        np.array([1.0, config.vehicle.max_speed_mps], dtype=np.float32),
+        dtype=np.float32,
+    )
+
+
+class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
+    """One vehicle in a scene of the embedded simulator (see the module docstring)."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scene: SceneSource = "parking_lot",
+        config: SimConfig | dict[str, Any] | None = None,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ):
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.render_mode = render_mode
+        self.scene = resolve_scene(scene)
+        self.config = make_config(config, **overrides)
+        self.batch = DriveBatch(self.scene, 1, self.config)
+        self.observation_space = observation_space(self.config)
+        self.action_space = action_space(self.config)
+
+    def _obs(self) -> dict[str, Any]:
+        b = self.batch
+        return {
+            "image": b.render()[0].copy(),
+            "speed": np.array([b.vehicles.speed_mps[0]], dtype=np.float32).clip(
+                0.0, self.config.vehicle.max_speed_mps),
+            "purpose": int(b.purpose[0]),
+        }
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        super().reset(seed=seed)
+        self.batch.reset([0], [self.np_random], [options])
+        return self._obs(), self.batch.info(0)
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
+        res = self.batch.step(np.asarray(action, dtype=np.float64)[None])
+        return (self._obs(), float(res.reward[0]), bool(res.terminated[0]),
+                bool(res.truncated[0]), self.batch.info(0))
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode == "rgb_array":
+            return self.batch.images[0].copy()
+        return None
+
+    def close(self) -> None:
+        self.batch.close()

@@ -1,0 +1,181 @@
+"""The road graph of a scene, and routes through it.
+
+Every road is drivable both ways, so it gives two directed edges. A route starts where a
+pose projects onto the road it is aligned with, runs to the road's end node and from
+there takes one outgoing edge at each node (never straight back along the road it came
+by, unless the node is a dead end, where the route stops) until it is long enough.
+Choices at nodes are either given, or drawn from a seeded generator.
+
+The route is the reference path that the environment measures progress and lateral
+error against. The expert's planner builds on it: it adds the driving commands at the
+intersection zones the route passes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from cildrive.sim.scene import Scene
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A road driven in one direction."""
+
+    road: str
+    forward: bool  # True: from road.start to road.end
+
+    def reversed(self) -> Edge:
+        return Edge(self.road, not self.forward)
+
+
+@dataclass(frozen=True)
+class NodeVisit:
+    """A node the route passes, with the edges it arrives and leaves by."""
+
+    node: str
+    arc_m: float  # arc length along the route where the node is passed [m]
+    incoming: Edge
+    outgoing: Edge
+
+
+@dataclass(frozen=True)
+class Route:
+    """A reference path: points at most 0.25 m apart, with the edges and nodes it follows."""
+
+    points: np.ndarray  # (K, 2) [m]
+    edges: tuple[Edge, ...]
+    visits: tuple[NodeVisit, ...]
+
+    @cached_property
+    def arc_m(self) -> np.ndarray:
+        """Arc length (K,) at each point [m]."""
+        seg = np.linalg.norm(np.diff(self.points, axis=0), axis=1)
+        return np.concatenate([[0.0], np.cumsum(seg)])
+
+    @property
+    def length_m(self) -> float:
+        return float(self.arc_m[-1])
+
+    @cached_property
+    def headings_rad(self) -> np.ndarray:
+        """Tangent heading (K,) at each point [rad]."""
+        d = np.diff(self.points, axis=0)
+        h = np.arctan2(d[:, 1], d[:, 0])
+        return np.concatenate([h, h[-1:]])
+
+    def project(self, xy: np.ndarray, lo_m: float = 0.0, hi_m: float = math.inf
+                ) -> tuple[float, float]:
+        """(arc length [m], signed lateral offset [m], left positive) of the nearest point.
+
+        Only the part of the route between ``lo_m`` and ``hi_m`` is searched, so that a
+        route that crosses itself is tracked along the right branch.
+        """
+        arc = self.arc_m
+        i0 = max(int(np.searchsorted(arc, lo_m)) - 1, 0)
+        i1 = min(int(np.searchsorted(arc, hi_m)) + 1, len(arc) - 1)
+        a = self.points[i0:i1]
+        b = self.points[i0 + 1 : i1 + 1]
+        ab = b - a
+        ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+        t = np.clip(np.einsum("ij,ij->i", xy - a, ab) / ab2, 0.0, 1.0)
+        foot = a + t[:, None] * ab
+        d2 = np.einsum("ij,ij->i", xy - foot, xy - foot)
+        j = int(np.argmin(d2))
+        cross = ab[j, 0] * (xy[1] - a[j, 1]) - ab[j, 1] * (xy[0] - a[j, 0])
+        lateral = math.copysign(math.sqrt(float(d2[j])), cross)
+        return float(arc[i0 + j] + t[j] * math.sqrt(float(ab2[j]))), lateral
+
+
+class RoadGraph:
+    """Directed edges of a scene's roads, and route building over them."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self.out_edges: dict[str, list[Edge]] = {n.id: [] for n in scene.nodes}
+        for road in scene.roads:
+            self.out_edges[road.start].append(Edge(road.id, True))
+            self.out_edges[road.end].append(Edge(road.id, False))
+
+    def points(self, edge: Edge) -> np.ndarray:
+        pts = self.scene.centerlines[edge.road]
+        return pts if edge.forward else pts[::-1]
+
+    def head(self, edge: Edge) -> str:
+        """The node an edge arrives at."""
+        road = self.scene.road_by_id[edge.road]
+        return road.end if edge.forward else road.start
+
+    def successors(self, edge: Edge) -> list[Edge]:
+        """Edges leaving the node ``edge`` arrives at, without turning back along it."""
+        node = self.head(edge)
+        return [e for e in self.out_edges[node] if e != edge.reversed()]
+
+    def locate(self, x: float, y: float, yaw: float) -> tuple[Edge, int]:
+        """The edge a pose is on and aligned with, and the index of its nearest point."""
+        best: tuple[float, Edge, int] | None = None
+        for road in self.scene.roads:
+            pts = self.scene.centerlines[road.id]
+            d2 = (pts[:, 0] - x) ** 2 + (pts[:, 1] - y) ** 2
+            i = int(np.argmin(d2))
+            j = min(i + 1, len(pts) - 1)
+            i0 = j - 1
+            tangent = math.atan2(pts[j, 1] - pts[i0, 1], pts[j, 0] - pts[i0, 0])
+            forward = math.cos(yaw - tangent) >= 0.0
+            score = float(d2[i])
+            if best is None or score < best[0] - 1e-9:
+                edge = Edge(road.id, forward)
+                best = (score, edge, i if forward else len(pts) - 1 - i)
+        assert best is not None
+        return best[1], best[2]
+
+    def route(
+        self,
+        x: float,
+        y: float,
+        yaw: float,
+        *,
+        length_m: float,
+        rng: np.random.Generator | None = None,
+        choices: list[int] | None = None,
+    ) -> Route:
+        """A route of at least ``length_m`` from a pose (shorter only at a dead end).
+
+        At each node with several ways on, ``choices`` (consumed in order) picks the index
+        among :meth:`successors`; when it runs out, ``rng`` draws one (the first when no
+        generator is given).
+        """
+        edge, i = self.locate(x, y, yaw)
+        pieces = [self.points(edge)[i:]]
+        edges, visits = [edge], []
+        arc = float(np.sum(np.linalg.norm(np.diff(pieces[0], axis=0), axis=1)))
+        pending = list(choices or [])
+        while arc < length_m:
+            nxt = self.successors(edge)
+            if not nxt:
+                break
+            if len(nxt) == 1:
+                k = 0
+            elif pending:
+                k = pending.pop(0) % len(nxt)
+            else:
+                k = int(rng.integers(len(nxt))) if rng is not None else 0
+            visits.append(NodeVisit(self.head(edge), arc, edge, nxt[k]))
+            edge = nxt[k]
+            pts = self.points(edge)
+            pieces.append(pts[1:])
+            edges.append(edge)
+            arc += float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+        points = np.concatenate(pieces, axis=0)
+        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+        if cum[-1] > length_m:  # trim the overshoot of the last edge
+            keep = int(np.searchsorted(cum, length_m)) + 1
+            points = points[:keep]
+            visits = [v for v in visits if v.arc_m < length_m]
+        if len(points) < 2:
+            points = np.concatenate([points, points + 1e-3], axis=0)
+        return Route(points=points, edges=tuple(edges), visits=tuple(visits))
