@@ -110,12 +110,19 @@ def _key_path(parts: Any) -> str:
 
 
 def _schema_error_reason(err: jsonschema.ValidationError) -> str:
+    if err.absolute_path and err.absolute_path[-1] == "colour" or (
+        len(err.absolute_path) > 1 and err.absolute_path[-2] == "colour"
+    ):
+        return (f"a colour is [r, g, b] in 0..1, '#rrggbb' or one of "
+                f"{', '.join(sorted(NAMED_COLOURS))}; got {json.dumps(err.instance)}")
     if err.validator == "oneOf" and err.path and "from" in (err.instance or {}):
         return "a road needs either 'polyline', or 'segments' together with 'heading'"
     if err.validator == "oneOf" and isinstance(err.instance, dict) and "node" in err.instance:
         return "an intersection needs either 'polygon', or 'size' (with an optional 'yaw')"
     if err.validator == "oneOf" and isinstance(err.instance, dict):
         return f"must be one of the documented forms, got {json.dumps(err.instance)[:80]}"
+    if err.validator == "not" and not isinstance(err.instance, dict):
+        return f"must not be {json.dumps(err.instance)}"
     if err.validator == "additionalProperties":
         return err.message.replace("Additional properties are not allowed", "unknown key")
     if err.validator == "const" and err.path and err.path[-1] == "format":
@@ -132,7 +139,10 @@ def scene_from_dict(raw: Any, *, file: str | None = None) -> Scene:
     if errors:
         err = jsonschema.exceptions.best_match(errors)
         reason = _schema_error_reason(err)
-        raise SceneError(reason, file=file, key=_key_path(err.absolute_path))
+        path = list(err.absolute_path)
+        if len(path) > 1 and path[-2] == "colour":
+            path = path[:-1]
+        raise SceneError(reason, file=file, key=_key_path(path))
     return _Builder(raw, file).build()
 
 
@@ -316,8 +326,9 @@ class _Builder:
 
 # ------------------------------------------------------------------------------ writing
 def _num(v: float) -> float | int:
-    r = round(float(v), 6)
-    return int(r) if r == int(r) and abs(r) < 1e12 else r
+    # Floats are written in full (repr), so that a written scene reads back bit for bit.
+    r = float(v)
+    return int(r) if r.is_integer() and abs(r) < 1e12 else r
 
 
 def _pt(p: tuple[float, float]) -> list[float | int]:

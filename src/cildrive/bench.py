@@ -1,0 +1,97 @@
+"""What ``cildrive bench`` measures.
+
+``bench sim`` steps the batched env with a simple route-tracking controller (pure pursuit
+on the route, privileged, as an expert would drive) so that vehicles drive realistic
+views instead of crashing at once, and reports camera frames rendered and simulated per
+second: ``envs * steps / seconds``, the median of ``repeats`` timed runs after a warm-up.
+It also times the two halves of a step apart (physics with collisions, and rendering
+with read-back) so that a shortfall can be located.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import statistics
+import time
+from typing import Any
+
+import numpy as np
+
+from cildrive.sim.config import ActionMode, SimConfig
+from cildrive.sim.vector_env import CILDriveVectorEnv
+
+LOOKAHEAD_M = 5.0
+
+
+def tracking_actions(env: CILDriveVectorEnv) -> np.ndarray:
+    """Pure-pursuit steering towards a point ``LOOKAHEAD_M`` ahead on each route."""
+    b = env.batch
+    poses = b.vehicles.poses()
+    wheelbase = b.config.vehicle.wheelbase_m
+    out = np.zeros((env.num_envs, 2))
+    out[:, 1] = b.config.cruise_speed_mps
+    for i, route in enumerate(b.routes):
+        if route is None:
+            continue
+        k = min(int(np.searchsorted(route.arc_m, b.progress_m[i] + LOOKAHEAD_M)),
+                len(route.points) - 1)
+        dx, dy = route.points[k] - poses[i, :2]
+        alpha = math.atan2(dy, dx) - poses[i, 2]
+        ld = max(math.hypot(dx, dy), 1e-3)
+        delta = math.atan2(2.0 * wheelbase * math.sin(alpha), ld)
+        out[i, 0] = delta * b.config.vehicle.steering_ratio / b.config.vehicle.max_steer_wheel_rad
+    return out
+
+
+def bench_sim(
+    scene: str = "parking_lot", envs: int = 1, steps: int = 200, repeats: int = 5,
+    warmup: int = 20, width: int = 360, height: int = 120, seed: int = 0,
+) -> dict[str, Any]:
+    """Frames per second of the batched env; see the module docstring."""
+    from cildrive.sim.env import make_config
+
+    config = make_config(SimConfig(action_mode=ActionMode.STEER_SPEED),
+                         camera={"width": width, "height": height})
+    env = CILDriveVectorEnv(num_envs=envs, scene=scene, config=config)
+    try:
+        env.reset(seed=seed)
+        for _ in range(warmup):
+            env.step(tracking_actions(env))
+        fps_runs, physics_ms, render_ms = [], [], []
+        for _ in range(repeats):
+            t_phys = t_render = 0.0
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                a = tracking_actions(env)
+                t1 = time.perf_counter()
+                env.step(a)
+                t_phys += time.perf_counter() - t1
+                t2 = time.perf_counter()
+                env.batch.render()
+                t_render += time.perf_counter() - t2
+            elapsed = time.perf_counter() - t0 - t_render  # the extra render is timed apart
+            fps_runs.append(envs * steps / elapsed)
+            render_ms.append(1e3 * t_render / steps)
+            physics_ms.append(1e3 * (t_phys / steps) - render_ms[-1])
+        renderer = env.batch.renderer
+        gl = renderer.gl_renderer if renderer is not None and hasattr(renderer, "gl_renderer") else ""
+    finally:
+        env.close()
+    return {
+        "benchmark": "sim",
+        "scene": scene,
+        "envs": envs,
+        "width": width,
+        "height": height,
+        "steps": steps,
+        "repeats": repeats,
+        "fps": statistics.median(fps_runs),
+        "fps_runs": fps_runs,
+        "render_ms_per_step": statistics.median(render_ms),
+        "physics_ms_per_step": statistics.median(physics_ms),
+        "gl_renderer": gl,
+        "cpus": os.cpu_count(),
+        "machine": platform.machine(),
+    }

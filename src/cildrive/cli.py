@@ -1,0 +1,223 @@
+"""The ``cildrive`` command line: ``cildrive <noun|verb> ...``, ``--help`` on every level.
+
+Heavy modules are imported inside the commands, so that ``cildrive --help`` is quick.
+Errors in user input (:class:`cildrive.errors.CildriveError`) print one line on stderr
+and exit with status 2; nothing is left half-written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from cildrive import __version__
+from cildrive.errors import CildriveError
+
+EXIT_USAGE = 2
+
+
+def _out_path(path: str, force: bool) -> Path:
+    out = Path(path)
+    if out.exists() and not force:
+        raise CildriveError(f"{out}: exists; pass --force to overwrite it")
+    if not out.parent.exists():
+        raise CildriveError(f"{out}: the folder {out.parent} does not exist")
+    return out
+
+
+def _save_png(image, path: Path) -> None:  # type: ignore[no-untyped-def]
+    from PIL import Image
+
+    tmp = path.with_name(path.name + ".tmp.png")
+    Image.fromarray(image).save(tmp)
+    tmp.replace(path)
+
+
+# ------------------------------------------------------------------------------ scene
+def cmd_scene_list(args: argparse.Namespace) -> int:
+    from cildrive.sim.builtin import BUILTIN_SCENES
+
+    for name in sorted(BUILTIN_SCENES):
+        print(name)
+    return 0
+
+
+def cmd_scene_validate(args: argparse.Namespace) -> int:
+    from cildrive.sim.scene_io import load_scene
+
+    for src in args.scenes:
+        s = load_scene(src)
+        widths = [r.width_m for r in s.roads]
+        summary = {
+            "scene": s.name, "source": src, "nodes": len(s.nodes), "roads": len(s.roads),
+            "intersections": len(s.intersections), "obstacles": len(s.obstacles),
+            "starts": len(s.starts), "markings": len(s.markings),
+            "road_width_m": [min(widths), max(widths)],
+            "drivable_area_m2": round(float(s.drivable.area), 1),
+        }
+        print(json.dumps(summary) if args.json else
+              f"{src}: ok ({summary['roads']} roads, {summary['intersections']} intersections, "
+              f"{summary['obstacles']} obstacles, {summary['starts']} starts)")
+    return 0
+
+
+def cmd_scene_generate(args: argparse.Namespace) -> int:
+    from cildrive.sim.generator import generate_scene
+    from cildrive.sim.scene_io import dump_scene
+
+    out = _out_path(args.output, args.force)
+    scene = generate_scene(args.kind, args.seed)
+    dump_scene(scene, out, force=True)
+    print(f"wrote {out} ({scene.name}: {len(scene.roads)} roads, "
+          f"{len(scene.intersections)} intersections, {len(scene.obstacles)} obstacles)")
+    return 0
+
+
+def cmd_scene_export(args: argparse.Namespace) -> int:
+    from cildrive.sim.scene_io import dump_scene, load_scene
+
+    out = _out_path(args.output, args.force)
+    dump_scene(load_scene(args.scene), out, force=True)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_scene_schema(args: argparse.Namespace) -> int:
+    from cildrive.sim.scene_io import scene_schema
+
+    print(json.dumps(scene_schema(), indent=2))
+    return 0
+
+
+def cmd_scene_show(args: argparse.Namespace) -> int:
+    from cildrive.sim.mapplot import save_map
+    from cildrive.sim.scene_io import load_scene
+
+    scene = load_scene(args.scene)
+    out = Path(args.output)
+    save_map(scene, out, dpi=args.dpi)
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_scene_camera(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from cildrive.sim.camera import Appearance, CameraConfig, Renderer
+    from cildrive.sim.scene_io import load_scene
+
+    scene = load_scene(args.scene)
+    try:
+        start = scene.start(args.start)
+    except KeyError as exc:
+        raise CildriveError(f"{args.scene}: {exc.args[0]}") from None
+    camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov)
+    with Renderer(scene, camera, max_batch=1) as renderer:
+        if args.random_appearance is not None:
+            rng = np.random.default_rng(args.random_appearance)
+            renderer.set_appearance(0, Appearance.random(rng))
+        image = renderer.render(start.pose.as_array()[None])[0]
+    out = Path(args.output)
+    _save_png(image, out)
+    print(f"wrote {out} ({args.width}x{args.height}, start {start.id!r})")
+    return 0
+
+
+# ------------------------------------------------------------------------------ bench
+def cmd_bench_sim(args: argparse.Namespace) -> int:
+    from cildrive.bench import bench_sim
+
+    result = bench_sim(scene=args.scene, envs=args.envs, steps=args.steps,
+                       repeats=args.repeats, width=args.width, height=args.height)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['fps']:.0f} frames/s  ({args.envs} envs, {args.width}x{args.height}, "
+              f"median of {args.repeats} runs of {args.steps} steps; "
+              f"render {result['render_ms_per_step']:.2f} ms/step, "
+              f"physics+collisions {result['physics_ms_per_step']:.2f} ms/step)")
+    return 0
+
+
+# ------------------------------------------------------------------------------ parser
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="cildrive",
+        description="Conditional imitation learning for driving, with an embedded simulator.",
+    )
+    p.add_argument("--version", action="version", version=f"cildrive {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    scene = sub.add_parser("scene", help="scene files: list, validate, generate, show, camera")
+    ss = scene.add_subparsers(dest="scene_command", metavar="SUBCOMMAND", required=True)
+    q = ss.add_parser("list", help="the built-in scenes")
+    q.set_defaults(func=cmd_scene_list)
+    q = ss.add_parser("validate", help="check scene files and print a summary")
+    q.add_argument("scenes", nargs="+", metavar="SCENE", help="built-in name or YAML path")
+    q.add_argument("--json", action="store_true", help="one JSON object per scene")
+    q.set_defaults(func=cmd_scene_validate)
+    q = ss.add_parser("generate", help="a seeded procedural scene, written as YAML")
+    q.add_argument("--kind", choices=["parking_lot", "narrow_track"], required=True)
+    q.add_argument("--seed", type=int, required=True)
+    q.add_argument("-o", "--output", required=True, help="the YAML file to write")
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
+    q.set_defaults(func=cmd_scene_generate)
+    q = ss.add_parser("export", help="write a scene (e.g. a built-in one) as YAML")
+    q.add_argument("scene", help="built-in name or YAML path")
+    q.add_argument("-o", "--output", required=True)
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
+    q.set_defaults(func=cmd_scene_export)
+    q = ss.add_parser("schema", help="print the JSON Schema of scene files")
+    q.set_defaults(func=cmd_scene_schema)
+    q = ss.add_parser("show", help="draw the top-down map of a scene as PNG")
+    q.add_argument("scene", help="built-in name or YAML path")
+    q.add_argument("-o", "--output", required=True, help="the PNG to write")
+    q.add_argument("--dpi", type=int, default=150)
+    q.set_defaults(func=cmd_scene_show)
+    q = ss.add_parser("camera", help="save a front-camera frame from a start pose as PNG")
+    q.add_argument("scene", help="built-in name or YAML path")
+    q.add_argument("-o", "--output", required=True, help="the PNG to write")
+    q.add_argument("--start", default=None, help="start pose id (default: the first)")
+    q.add_argument("--width", type=int, default=360)
+    q.add_argument("--height", type=int, default=120)
+    q.add_argument("--hfov", type=float, default=90.0, help="horizontal field of view [deg]")
+    q.add_argument("--random-appearance", type=int, default=None, metavar="SEED",
+                   help="randomise lighting, colours and textures with this seed")
+    q.set_defaults(func=cmd_scene_camera)
+
+    bench = sub.add_parser("bench", help="benchmarks")
+    bs = bench.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", required=True)
+    q = bs.add_parser("sim", help="simulated and rendered camera frames per second")
+    q.add_argument("--scene", default="parking_lot")
+    q.add_argument("--envs", type=int, default=1, help="vehicles stepped together")
+    q.add_argument("--steps", type=int, default=200, help="steps per timed run")
+    q.add_argument("--repeats", type=int, default=5, help="timed runs; the median is reported")
+    q.add_argument("--width", type=int, default=360)
+    q.add_argument("--height", type=int, default=120)
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_bench_sim)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    for name in ("envs", "steps", "repeats", "width", "height", "dpi"):
+        value = getattr(args, name, None)
+        if value is not None and value < 1:
+            parser.error(f"--{name} must be at least 1, got {value}")
+    try:
+        return int(args.func(args))
+    except CildriveError as exc:
+        print(f"cildrive: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("cildrive: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
