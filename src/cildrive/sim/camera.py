@@ -1,0 +1,518 @@
+"""The front RGB camera: real rasterisation with moderngl (EGL; llvmpipe on a CPU).
+
+A :class:`Renderer` holds one scene on one OpenGL context and renders N cameras at once:
+camera k draws into layer k of one layered framebuffer (2D array textures; the vertex
+shader picks the layer), with four draw calls for the whole batch (instanced sky and
+ground, one multi-draw-indirect for the obstacles, the camera as base instance), and one
+``glGetTexImage`` returns all N images as an ``(N, H, W, 3)`` uint8 array, rows top first
+(each layer is drawn upside down, so no flip is needed).
+
+What is drawn: a sky gradient; the ground, textured with the top-down image of
+:func:`cildrive.sim.meshes.ground_image` (mipmapped; plain off-road colour beyond it, to
+the horizon); obstacles as solids with face normals (:func:`cildrive.sim.meshes.obstacle_mesh`)
+lit by a sun and an ambient light. Per batch slot an :class:`Appearance` sets the light,
+the sky, the ground's tint and noise and the obstacles' colour jitter.
+
+Frames are deterministic: scene, camera config, pose and appearance give the same bytes on
+every run, in every Renderer and in every batch slot (each layer is rasterised exactly
+like a lone image), on one OpenGL driver.
+
+Colours in scenes and appearances are linear RGB; images are display-encoded with a gamma
+of 2 (``sqrt``), which commutes with the lighting's products.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import enum
+import math
+from dataclasses import dataclass
+from importlib import resources
+
+import moderngl
+import numpy as np
+
+from cildrive.errors import ConfigError, RendererError
+from cildrive.sim.meshes import draw_commands, encode, ground_image, ground_mesh, obstacle_mesh
+from cildrive.sim.scene import Scene
+
+GL_VERSION = 430  # multi-draw indirect with a base instance
+LAYER_EXTENSIONS = ("GL_ARB_shader_viewport_layer_array", "GL_AMD_vertex_shader_layer")
+MAX_LAYERS = 512  # cameras per pass: the uniform blocks must stay under 64 KiB
+EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
+RGB = tuple[float, float, float]
+
+__all__ = ["Appearance", "CameraConfig", "GroundFilter", "Renderer", "create_context"]
+
+
+class GroundFilter(enum.StrEnum):
+    """How the ground texture is filtered between mipmap levels."""
+
+    TRILINEAR = "trilinear"  # smooth: blends the two nearest levels
+    BILINEAR = "bilinear"  # the nearest level only: ~15 % faster on llvmpipe, seams show
+
+
+@dataclass(frozen=True, kw_only=True)
+class CameraConfig:
+    """The front camera: image size, lens, mount on the vehicle, ground texture detail."""
+
+    width: int = 360  # [px]
+    height: int = 120  # [px]
+    hfov_deg: float = 90.0  # horizontal field of view
+    mount_x_m: float = 1.6  # forward of the rear axle (the vehicle's reference point)
+    mount_y_m: float = 0.0  # to the left
+    mount_z_m: float = 1.5  # above the ground
+    pitch_rad: float = 0.10  # positive looks down
+    near_m: float = 0.1
+    far_m: float = 150.0  # obstacles beyond are not drawn (the ground reaches the horizon)
+    texel_m: float = 0.05  # ground texture resolution
+    ground_margin_m: float = 30.0  # textured ground beyond the scene bounds
+    ground_filter: GroundFilter = GroundFilter.TRILINEAR
+    texture_seed: int = 0  # seeds the ground's noise
+
+    def __post_init__(self) -> None:
+        for key in ("width", "height", "texture_seed"):
+            value = getattr(self, key)
+            if not isinstance(value, int) or isinstance(value, bool):
+                raise ConfigError(f"camera.{key}: must be an integer, got {value!r}")
+        for key in ("hfov_deg", "mount_x_m", "mount_y_m", "mount_z_m", "pitch_rad", "near_m",
+                    "far_m", "texel_m", "ground_margin_m"):
+            value = getattr(self, key)
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise ConfigError(f"camera.{key}: must be a finite number, got {value!r}")
+        checks = (
+            ("width", 1 <= self.width <= 8192, "must be in [1, 8192] pixels"),
+            ("height", 1 <= self.height <= 8192, "must be in [1, 8192] pixels"),
+            ("hfov_deg", 10.0 < self.hfov_deg < 170.0, "must be in (10, 170) degrees"),
+            ("mount_z_m", self.mount_z_m > 0.0, "must be above the ground (> 0)"),
+            ("pitch_rad", abs(self.pitch_rad) < 1.4, "must be in (-1.4, 1.4) rad"),
+            ("near_m", self.near_m > 0.0, "must be > 0"),
+            ("far_m", self.far_m > self.near_m, "must be greater than near_m"),
+            ("texel_m", 0.005 <= self.texel_m <= 5.0, "must be in [0.005, 5] m"),
+            ("ground_margin_m", self.ground_margin_m >= 0.0, "must be >= 0"),
+            ("ground_filter", self.ground_filter in {f.value for f in GroundFilter},
+             f"must be one of {', '.join(f.value for f in GroundFilter)}"),
+            ("texture_seed", self.texture_seed >= 0, "must be >= 0"),
+        )
+        for key, ok, reason in checks:
+            if not ok:
+                raise ConfigError(f"camera.{key}: {reason}, got {getattr(self, key)!r}")
+        half_vfov_rad = math.atan(self.half_fov_tan / self.aspect)
+        if half_vfov_rad + abs(self.pitch_rad) > math.radians(85.0):
+            raise ConfigError(
+                f"camera.pitch_rad: the view must stay within 85 deg of the horizontal, but "
+                f"half the vertical field of view ({math.degrees(half_vfov_rad):.1f} deg at "
+                f"hfov_deg {self.hfov_deg} and {self.width} x {self.height} px) plus the "
+                f"pitch is {math.degrees(half_vfov_rad + abs(self.pitch_rad)):.1f} deg")
+
+    @property
+    def aspect(self) -> float:
+        return self.width / self.height
+
+    @property
+    def half_fov_tan(self) -> float:
+        """tan(hfov / 2): the image's half width at unit depth."""
+        return math.tan(math.radians(self.hfov_deg) / 2.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Appearance:
+    """The look of one camera's world: light, sky, ground tint and noise, obstacle colours.
+
+    Colours are linear RGB. :meth:`random` draws a variation for domain randomisation; the
+    same generator state gives the same appearance.
+    """
+
+    sun_azimuth_rad: float = 2.3  # direction towards the sun, counter-clockwise from +x
+    sun_elevation_rad: float = 0.9  # above the horizon
+    sun_rgb: RGB = (0.78, 0.76, 0.70)
+    ambient_rgb: RGB = (0.40, 0.42, 0.46)
+    sky_zenith_rgb: RGB = (0.13, 0.27, 0.62)
+    sky_horizon_rgb: RGB = (0.55, 0.66, 0.80)
+    ground_tint_rgb: RGB = (1.0, 1.0, 1.0)  # multiplies the ground's albedo
+    ground_brightness: float = 1.0
+    ground_noise: float = 0.0  # signed strength of a second ground noise layer, [-1, 1]
+    obstacle_jitter: float = 0.0  # relative per-obstacle colour variation, [0, 1]
+    obstacle_phase: RGB = (0.0, 0.0, 0.0)  # selects the jitter pattern, each in [0, 1)
+
+    def __post_init__(self) -> None:
+        for key in ("sun_rgb", "ambient_rgb", "sky_zenith_rgb", "sky_horizon_rgb",
+                    "ground_tint_rgb", "obstacle_phase"):
+            value = getattr(self, key)
+            if len(value) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in value):
+                raise ConfigError(f"appearance.{key}: must be 3 finite numbers >= 0, "
+                                  f"got {value!r}")
+        checks = (
+            ("sun_azimuth_rad", math.isfinite(self.sun_azimuth_rad), "must be finite"),
+            ("sun_elevation_rad", abs(self.sun_elevation_rad) <= math.pi / 2,
+             "must be in [-pi/2, pi/2]"),
+            ("ground_brightness", 0.0 <= self.ground_brightness <= 4.0, "must be in [0, 4]"),
+            ("ground_noise", -1.0 <= self.ground_noise <= 1.0, "must be in [-1, 1]"),
+            ("obstacle_jitter", 0.0 <= self.obstacle_jitter <= 1.0, "must be in [0, 1]"),
+        )
+        for key, ok, reason in checks:
+            if not ok:
+                raise ConfigError(f"appearance.{key}: {reason}, got {getattr(self, key)!r}")
+
+    @classmethod
+    def default(cls) -> Appearance:
+        """A clear, bright day; every batch slot starts with it."""
+        return cls()
+
+    @classmethod
+    def random(cls, rng: np.random.Generator) -> Appearance:
+        """A random day: sun direction and strength, haze, sky, ground tint and noise, car
+        colours. Draws a fixed number of values from ``rng``."""
+        u = rng.random(17)
+        overcast = u[4] ** 2  # mostly clear, sometimes grey
+        warm = np.array([1.0, 0.96 - 0.1 * u[3], 0.88 - 0.2 * u[3]])
+        zenith = np.array([0.13, 0.27, 0.62]) * (1 - overcast) + 0.45 * overcast
+        horizon = np.array([0.55, 0.66, 0.80]) * (1 - overcast) + 0.6 * overcast
+        return cls(
+            sun_azimuth_rad=2.0 * math.pi * u[0],
+            sun_elevation_rad=0.25 + 1.1 * u[1],
+            sun_rgb=_rgb(warm * (0.45 + 0.55 * u[2]) * (1.0 - 0.6 * overcast)),
+            ambient_rgb=_rgb(np.array([0.40, 0.42, 0.46]) * (0.65 + 0.6 * u[5])),
+            sky_zenith_rgb=_rgb(zenith * (0.75 + 0.5 * u[6])),
+            sky_horizon_rgb=_rgb(horizon * (0.8 + 0.4 * u[7])),
+            ground_tint_rgb=_rgb(0.88 + 0.24 * u[8:11]),
+            ground_brightness=0.75 + 0.5 * u[11],
+            ground_noise=float(0.8 * u[12] - 0.4),
+            obstacle_jitter=float(0.3 * u[13]),
+            obstacle_phase=_rgb(u[14:17]),
+        )
+
+    def block_rows(self) -> np.ndarray:
+        """This appearance as the seven vec4 rows of the shaders' ``Looks`` block."""
+        ce = math.cos(self.sun_elevation_rad)
+        sun_dir = np.array([ce * math.cos(self.sun_azimuth_rad),
+                            ce * math.sin(self.sun_azimuth_rad), math.sin(self.sun_elevation_rad)])
+        sun, ambient = np.asarray(self.sun_rgb), np.asarray(self.ambient_rgb)
+        ground = (np.asarray(self.ground_tint_rgb) * self.ground_brightness
+                  * (ambient + sun * max(sun_dir[2], 0.0)))
+        rows = np.zeros((7, 4), np.float32)
+        rows[0, :3], rows[1, :3], rows[2, :3] = sun_dir, sun, ambient
+        rows[3, :3], rows[3, 3] = np.sqrt(ground), self.ground_noise  # unclamped: may brighten
+        rows[4, :3] = encode(np.asarray(self.sky_zenith_rgb))
+        rows[5, :3] = encode(np.asarray(self.sky_horizon_rgb))
+        rows[6, :3], rows[6, 3] = self.obstacle_phase, self.obstacle_jitter
+        return rows
+
+
+def _rgb(values: np.ndarray) -> RGB:
+    return (float(values[0]), float(values[1]), float(values[2]))
+
+
+def create_context() -> moderngl.Context:
+    """A standalone, headless OpenGL 4.3 context: EGL first, then the platform default."""
+    errors = []
+    for kwargs in ({"backend": "egl"}, {}):
+        try:
+            return moderngl.create_standalone_context(require=GL_VERSION, **kwargs)
+        except Exception as exc:  # moderngl's loaders raise plain Exceptions
+            errors.append(f"{kwargs.get('backend', 'default')}: {exc}")
+    raise RendererError(
+        f"cannot create a headless OpenGL 4.3 context ({'; '.join(errors)}). Install Mesa's "
+        f"EGL and its software rasteriser (Debian/Ubuntu: apt-get install {EGL_PACKAGES}); to "
+        "render on a GPU, install its vendor driver with EGL support (e.g. NVIDIA's)."
+    )
+
+
+def _shader(name: str) -> str:
+    return resources.files("cildrive.sim").joinpath("shaders", name).read_text()
+
+
+_GL_FUNCTIONS = {  # name: argument types (all return void but glCheckFramebufferStatus)
+    "glGenTextures": (ctypes.c_int, ctypes.c_void_p),
+    "glDeleteTextures": (ctypes.c_int, ctypes.c_void_p),
+    "glBindTexture": (ctypes.c_uint, ctypes.c_uint),
+    "glTexStorage3D": (ctypes.c_uint, ctypes.c_int, ctypes.c_uint, ctypes.c_int,
+                       ctypes.c_int, ctypes.c_int),
+    "glGenFramebuffers": (ctypes.c_int, ctypes.c_void_p),
+    "glDeleteFramebuffers": (ctypes.c_int, ctypes.c_void_p),
+    "glBindFramebuffer": (ctypes.c_uint, ctypes.c_uint),
+    "glFramebufferTexture": (ctypes.c_uint, ctypes.c_uint, ctypes.c_uint, ctypes.c_int),
+    "glCheckFramebufferStatus": (ctypes.c_uint,),
+    "glPixelStorei": (ctypes.c_uint, ctypes.c_int),
+    "glGetTexImage": (ctypes.c_uint, ctypes.c_int, ctypes.c_uint, ctypes.c_uint,
+                      ctypes.c_void_p),
+}
+
+
+class _Layers:
+    """A framebuffer of ``count`` colour and depth layers (2D array textures), made with
+    raw OpenGL calls: moderngl has no depth texture arrays. Layer k is camera k's image."""
+
+    def __init__(self, ctx: moderngl.Context, width: int, height: int, count: int) -> None:
+        loader = ctx.mglo._context  # glcontext's loader, whatever the platform
+        self._fn = {}
+        for name, args in _GL_FUNCTIONS.items():
+            address = loader.load(name)
+            if not address:
+                raise RendererError(f"the OpenGL driver lacks {name}")
+            result = ctypes.c_uint if name == "glCheckFramebufferStatus" else None
+            self._fn[name] = ctypes.CFUNCTYPE(result, *args)(address)
+        gl = self._fn
+        self.textures = (ctypes.c_uint * 2)()
+        gl["glGenTextures"](2, self.textures)
+        for tex, fmt in zip(self.textures, (0x8058, 0x81A6), strict=True):  # RGBA8, DEPTH24
+            gl["glBindTexture"](0x8C1A, tex)  # GL_TEXTURE_2D_ARRAY
+            gl["glTexStorage3D"](0x8C1A, 1, fmt, width, height, count)
+        gl["glBindTexture"](0x8C1A, 0)
+        self.name = ctypes.c_uint()
+        gl["glGenFramebuffers"](1, ctypes.byref(self.name))
+        gl["glBindFramebuffer"](0x8D40, self.name.value)  # GL_FRAMEBUFFER
+        gl["glFramebufferTexture"](0x8D40, 0x8CE0, self.textures[0], 0)  # COLOR_ATTACHMENT0
+        gl["glFramebufferTexture"](0x8D40, 0x8D00, self.textures[1], 0)  # DEPTH_ATTACHMENT
+        status = gl["glCheckFramebufferStatus"](0x8D40)
+        self.fbo = ctx.detect_framebuffer(self.name.value)
+        _ = ctx.error  # detect_framebuffer's queries of texture attachments leave an error
+        if status != 0x8CD5:  # GL_FRAMEBUFFER_COMPLETE
+            self.release()
+            raise RendererError(f"layered framebuffer incomplete (status {status:#x})")
+        self.fbo.viewport = (0, 0, width, height)
+
+    def read_into(self, out: np.ndarray) -> None:
+        """Every layer as RGB bytes into the C-contiguous ``out`` (count, H, W, 3)."""
+        gl = self._fn
+        gl["glPixelStorei"](0x0D05, 1)  # GL_PACK_ALIGNMENT
+        gl["glBindTexture"](0x8C1A, self.textures[0])
+        gl["glGetTexImage"](0x8C1A, 0, 0x1907, 0x1401, out.ctypes.data)  # RGB, UNSIGNED_BYTE
+        gl["glBindTexture"](0x8C1A, 0)
+
+    def release(self) -> None:
+        self._fn["glDeleteFramebuffers"](1, ctypes.byref(self.name))
+        self._fn["glDeleteTextures"](2, self.textures)
+
+
+class Renderer:
+    """Renders the front cameras of up to ``max_batch`` vehicles in one scene, together.
+
+    More than ``MAX_LAYERS`` poses are rendered in several passes.
+    """
+
+    def __init__(self, scene: Scene, camera: CameraConfig = CameraConfig(), *,
+                 max_batch: int = 1, ctx: moderngl.Context | None = None) -> None:
+        if not isinstance(max_batch, int) or max_batch < 1:
+            raise RendererError(f"max_batch: must be a positive integer, got {max_batch!r}")
+        self.scene, self.camera, self.max_batch = scene, camera, max_batch
+        self._owns_ctx = ctx is None
+        self.ctx: moderngl.Context | None = create_context() if ctx is None else ctx
+        self._objects: list = []  # every OpenGL object made here, released by close()
+        self._layers: dict[int, _Layers] = {}
+        self._per_pass = min(max_batch, MAX_LAYERS)
+        self._looks = np.tile(Appearance.default().block_rows(), (max_batch, 1, 1))
+        self._looks_loaded: tuple[int, int] | None = None
+        try:
+            self._build()
+        except moderngl.Error as exc:
+            self.close()
+            raise RendererError(f"OpenGL setup failed: {exc}") from exc
+
+    def _activate(self) -> None:
+        """Make this Renderer's context current: another context (another Renderer's, say)
+        may have been made current since. ``__enter__`` without ``__exit__`` just binds."""
+        self.ctx.__enter__()
+
+    def _gl(self, obj):
+        self._objects.append(obj)
+        return obj
+
+    def _build(self) -> None:
+        self._activate()
+        ctx, cam, t = self.ctx, self.camera, self._per_pass
+        layer_ext = next((e for e in LAYER_EXTENSIONS if e in ctx.extensions), None)
+        if layer_ext is None:
+            raise RendererError(
+                f"the OpenGL driver ({ctx.info['GL_RENDERER']}) supports none of "
+                f"{', '.join(LAYER_EXTENSIONS)}; use Mesa (LIBGL_ALWAYS_SOFTWARE=1 picks "
+                "llvmpipe) or a newer GPU driver")
+        head = (f"#version 330\n#extension {layer_ext} : require\n#define CAMERAS {t}\n"
+                + _shader("header.glsl"))
+        progs = {name: self._gl(ctx.program(
+            vertex_shader=head + _shader(f"{name}_vs.glsl"),
+            fragment_shader="#version 330\n" + _shader(f"{name}_fs.glsl")))
+            for name in ("sky", "ground", "obstacle")}
+        for prog in progs.values():
+            prog["Frame"].binding, prog["Looks"].binding = 0, 1
+        self._frame = np.zeros(t * 20, np.float32)  # Frame block: view_proj[t], eye[t]
+        self._frame_ubo = self._gl(ctx.buffer(reserve=self._frame.nbytes, dynamic=True))
+        self._looks_ubo = self._gl(ctx.buffer(reserve=t * 7 * 16, dynamic=True))
+        quad = self._gl(ctx.buffer(np.array([0, 1, 2, 0, 2, 3], np.int32).tobytes()))
+
+        self._sky_vao = None
+        y_h = math.tan(cam.pitch_rad) * cam.aspect / cam.half_fov_tan  # the horizon's NDC y
+        y_lo = max(-1.0, y_h - 6.0 / cam.height)  # 3 px below it, under the ground's edge
+        if y_lo < 1.0:
+            t_lo = max(0.0, (y_lo - y_h) / max(1.0 - y_h, 1e-6))  # 0 at the horizon, 1 at top
+            sky = np.array([[-1, y_lo, t_lo], [1, y_lo, t_lo], [1, 1, 1], [-1, 1, 1]], np.float32)
+            self._sky_vao = self._gl(ctx.vertex_array(
+                progs["sky"], [(self._gl(ctx.buffer(sky.tobytes())), "3f", "a_sky")],
+                index_buffer=quad))
+
+        image = ground_image(self.scene, texel_m=cam.texel_m, margin_m=cam.ground_margin_m,
+                             seed=cam.texture_seed)
+        rows, cols = image.rgba.shape[:2]
+        self._texture = self._gl(ctx.texture((cols, rows), 4, image.rgba.tobytes()))
+        self._texture.build_mipmaps()
+        trilinear = cam.ground_filter == GroundFilter.TRILINEAR
+        self._texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR if trilinear
+                                else moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
+        self._texture.repeat_x = self._texture.repeat_y = False  # plain ground beyond
+        (w_m, h_m), (x0, y0) = image.size_m, image.origin_xy_m
+        progs["ground"]["u_uv"].value = (1.0 / w_m, 1.0 / h_m, -x0 / w_m, -y0 / h_m)
+        self._ground_vao = None
+        vertices, indices = ground_mesh(
+            half_fov_tan=cam.half_fov_tan, aspect=cam.aspect, mount_z_m=cam.mount_z_m,
+            pitch_rad=cam.pitch_rad, to_clip=self._view_proj(
+                np.array([[-cam.mount_x_m, -cam.mount_y_m, 0.0]]))[0][0].T)
+        if len(indices):
+            self._ground_vao = self._gl(ctx.vertex_array(
+                progs["ground"], [(self._gl(ctx.buffer(vertices.tobytes())), "4f 2f",
+                                   "a_clip", "a_local")],
+                index_buffer=self._gl(ctx.buffer(indices.tobytes()))))
+
+        self._mesh = obstacle_mesh(self.scene)
+        self._obstacle_vao = None
+        if len(self._mesh.indices):  # the camera index comes per instance (base instance)
+            cams = np.arange(t, dtype=np.float32)
+            self._obstacle_vao = self._gl(ctx.vertex_array(
+                progs["obstacle"],
+                [(self._gl(ctx.buffer(self._mesh.vertices.tobytes())), "3f 3f 3f 3f",
+                  "a_position", "a_normal", "a_colour", "a_seed"),
+                 (self._gl(ctx.buffer(cams.tobytes())), "1f/i", "a_camera")],
+                index_buffer=self._gl(ctx.buffer(self._mesh.indices.tobytes())),
+                index_element_size=4))
+            self._indirect = self._gl(ctx.buffer(reserve=20 * 4 * t, dynamic=True))
+
+    def _target(self, count: int) -> _Layers:
+        """A layered framebuffer of exactly ``count`` layers: clearing costs what it covers."""
+        layers = self._layers.get(count)
+        if layers is None:
+            layers = _Layers(self.ctx, self.camera.width, self.camera.height, count)
+            self._layers[count] = layers
+        return layers
+
+    # -------------------------------------------------------------------- rendering
+    def set_appearance(self, index: int, appearance: Appearance) -> None:
+        """Use ``appearance`` for the camera in batch slot ``index`` (row ``index`` of poses)."""
+        if not 0 <= index < self.max_batch:
+            raise RendererError(f"appearance slot {index} is outside [0, {self.max_batch})")
+        self._looks[index] = appearance.block_rows()
+        self._looks_loaded = None
+
+    def render(self, poses: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Images (N, H, W, 3) uint8, row 0 the top, for vehicle rear-axle poses (N, 3)
+        [x m, y m, yaw rad], N <= max_batch. ``out``, if given, is filled and returned."""
+        if self.ctx is None:
+            raise RendererError("render: this Renderer is closed")
+        poses = np.asarray(poses, np.float64)
+        n = len(poses) if poses.ndim == 2 else -1
+        if poses.ndim != 2 or poses.shape[1] != 3 or not 1 <= n <= self.max_batch:
+            raise RendererError(f"poses: expected shape (N, 3) with 1 <= N <= {self.max_batch}, "
+                                f"got {poses.shape}")
+        if not np.isfinite(poses).all():
+            raise RendererError("poses: contain NaN or infinite values")
+        shape = (n, self.camera.height, self.camera.width, 3)
+        if out is None:
+            out = np.empty(shape, np.uint8)
+        elif out.shape != shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
+            raise RendererError(f"out: expected a C-contiguous uint8 array of shape {shape}, "
+                                f"got {out.dtype} {out.shape}")
+        self._activate()
+        view_proj, eyes = self._view_proj(poses)
+        visible = None
+        if self._obstacle_vao is not None:
+            cam = self.camera
+            visible = self._mesh.visible(
+                poses, mount_xyz_m=(cam.mount_x_m, cam.mount_y_m, cam.mount_z_m),
+                pitch_rad=cam.pitch_rad, half_fov_tan=cam.half_fov_tan, near_m=cam.near_m,
+                far_m=cam.far_m)
+        for c0 in range(0, n, self._per_pass):
+            c1 = min(n, c0 + self._per_pass)
+            self._render_pass(c0, c1, view_proj, eyes,
+                              None if visible is None else visible[c0:c1], out[c0:c1])
+        return out
+
+    def _render_pass(self, c0: int, c1: int, view_proj: np.ndarray, eyes: np.ndarray,
+                     visible: np.ndarray | None, out: np.ndarray) -> None:
+        ctx, k, t, frame = self.ctx, c1 - c0, self._per_pass, self._frame
+        frame[: k * 16] = view_proj[c0:c1].ravel()
+        frame[t * 16: t * 16 + 4 * k] = eyes[c0:c1].ravel()
+        self._frame_ubo.write(frame)
+        if self._looks_loaded != (c0, c1):
+            looks = np.zeros((7, t, 4), np.float32)
+            looks[:, :k] = self._looks[c0:c1].transpose(1, 0, 2)
+            self._looks_ubo.write(looks)
+            self._looks_loaded = (c0, c1)
+        self._frame_ubo.bind_to_uniform_block(0)
+        self._looks_ubo.bind_to_uniform_block(1)
+        target = self._target(k)
+        fbo = target.fbo
+        fbo.depth_mask = True
+        fbo.use()
+        fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
+        # Obstacles first, so that the sky and the ground (at depth 1, drawn with <=) skip
+        # the pixels obstacles cover.
+        commands = draw_commands(self._mesh.index_start, visible) if visible is not None else []
+        if len(commands):
+            ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            ctx.depth_func, ctx.front_face, ctx.cull_face = "<", "cw", "back"  # drawn flipped
+            if self._indirect.size < commands.nbytes:
+                self._indirect.orphan(2 * commands.nbytes)
+            self._indirect.write(commands)
+            self._obstacle_vao.render_indirect(self._indirect, moderngl.TRIANGLES,
+                                               count=len(commands))
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        ctx.depth_func = "<="
+        fbo.depth_mask = False
+        fbo.use()  # moderngl applies a framebuffer's masks when it is bound
+        if self._sky_vao is not None:
+            self._sky_vao.render(moderngl.TRIANGLES, instances=k)
+        if self._ground_vao is not None:
+            self._texture.use(0)
+            self._ground_vao.render(moderngl.TRIANGLES, instances=k)
+        target.read_into(out)
+
+    def _view_proj(self, poses: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World-to-clip matrices (N, 4, 4) float32, transposed (OpenGL's column order),
+        and each camera's [x m, y m, cos yaw, sin yaw] (N, 4) float32."""
+        cam = self.camera
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        cp, sp, t = math.cos(cam.pitch_rad), math.sin(cam.pitch_rad), cam.half_fov_tan
+        eye = np.stack([poses[:, 0] + c * cam.mount_x_m - s * cam.mount_y_m,
+                        poses[:, 1] + s * cam.mount_x_m + c * cam.mount_y_m,
+                        np.full_like(c, cam.mount_z_m)], axis=1)
+        n, f = cam.near_m, cam.far_m
+        a, b = -(f + n) / (f - n), -2.0 * f * n / (f - n)
+        m = np.zeros((len(poses), 4, 4))
+        # rows: right / t, up * aspect / t, -a * forward (+ b), forward (clip w = depth)
+        m[:, 0, :3] = np.stack([s, -c, np.zeros_like(c)], axis=1) / t
+        m[:, 1, :3] = np.stack([c * sp, s * sp, np.full_like(c, cp)], axis=1) * (cam.aspect / t)
+        m[:, 3, :3] = np.stack([c * cp, s * cp, np.full_like(c, -sp)], axis=1)
+        m[:, 2, :3] = -a * m[:, 3, :3]
+        m[:, :, 3] = -np.einsum("nij,nj->ni", m[:, :, :3], eye)
+        m[:, 2, 3] += b
+        eyes = np.stack([eye[:, 0], eye[:, 1], c, s], axis=1).astype(np.float32)
+        return np.ascontiguousarray(m.transpose(0, 2, 1), dtype=np.float32), eyes
+
+    # -------------------------------------------------------------------- lifecycle
+    def close(self) -> None:
+        """Release every OpenGL object made here, and the context if this Renderer made it."""
+        if self.ctx is None:
+            return
+        self._activate()
+        if self._owns_ctx:
+            self.ctx.release()
+        else:
+            for layers in self._layers.values():
+                layers.release()
+            for obj in reversed(self._objects):
+                obj.release()
+        self._objects, self._layers, self.ctx = [], {}, None
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

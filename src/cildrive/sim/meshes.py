@@ -1,0 +1,447 @@
+"""What the camera draws, built once from a :class:`~cildrive.sim.scene.Scene`, without OpenGL.
+
+Two products, both plain numpy arrays that :mod:`cildrive.sim.camera` uploads:
+
+* :func:`ground_image`: the ground seen from above, one texel per ``texel_m``, covering
+  the scene bounds plus a margin: off-road material, ground patches, the drivable area
+  in its road materials, painted markings (anti-aliased), and a subtle per-material
+  noise. Colours are stored display-encoded (``sqrt`` of linear, see ``encode``); the
+  alpha channel holds a second, zero-mean noise layer that an
+  :class:`~cildrive.sim.camera.Appearance` can mix in per camera.
+* :func:`obstacle_mesh`: every obstacle as flat-shaded, indexed triangles with face
+  normals (parked cars as a dark underbody, a body and a cabin with dark windows),
+  sorted along a space-filling curve so that what one camera sees is a few contiguous
+  index ranges.
+
+Units: metres, world frame x east, y north, z up. Colours: linear RGB in [0, 1].
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from PIL import Image, ImageDraw
+from shapely.geometry import LineString, Polygon
+from shapely.ops import substring
+
+from cildrive.sim.scene import GroundMaterial, ObstacleKind, ObstacleShape, Scene
+
+log = logging.getLogger(__name__)
+
+# albedo (linear RGB), fine grain amplitude, blotch amplitude; the renderer's look of
+# each material under the default light.
+MATERIALS: dict[GroundMaterial, tuple[tuple[float, float, float], float, float]] = {
+    GroundMaterial.ASPHALT: ((0.095, 0.095, 0.10), 0.10, 0.12),
+    GroundMaterial.CONCRETE: ((0.36, 0.35, 0.32), 0.06, 0.10),
+    GroundMaterial.GRASS: ((0.07, 0.17, 0.035), 0.16, 0.30),
+    GroundMaterial.GRAVEL: ((0.28, 0.26, 0.23), 0.30, 0.10),
+    GroundMaterial.DIRT: ((0.24, 0.16, 0.09), 0.12, 0.22),
+}
+MATERIAL_ORDER = tuple(GroundMaterial)
+MAX_GROUND_TEXELS = 1 << 25  # beyond this the texel grows (a warning says so): 128 MiB RGBA
+MAX_GROUND_SIDE = 16384  # the largest texture side OpenGL guarantees on llvmpipe
+EDGE_FADE_M = 6.0  # noise fades out towards the texture border, so clamping shows plain ground
+STRIP_ROWS = 512  # rows composed at a time, to bound memory on large scenes
+
+
+def encode(linear: np.ndarray) -> np.ndarray:
+    """Linear RGB to the display encoding the renderer writes (a gamma of 2)."""
+    return np.sqrt(np.clip(linear, 0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class GroundImage:
+    """The top-down ground texture: row 0 lies along y = ``origin_xy_m[1]`` (south)."""
+
+    rgba: np.ndarray  # (rows, cols, 4) uint8: encoded RGB, alpha = 0.5 + noise / 2
+    origin_xy_m: tuple[float, float]  # world position of the texture's south-west corner
+    texel_m: float
+
+    @property
+    def size_m(self) -> tuple[float, float]:
+        rows, cols = self.rgba.shape[:2]
+        return cols * self.texel_m, rows * self.texel_m
+
+
+@dataclass(frozen=True)
+class ObstacleMesh:
+    """All obstacles as indexed triangles; obstacle ``k`` of ``order`` owns a contiguous range."""
+
+    vertices: np.ndarray  # (V, 12) float32: position, face normal, linear colour, jitter seed
+    indices: np.ndarray  # (I,) uint32, counter-clockwise seen from outside
+    index_start: np.ndarray  # (M + 1,) int64: obstacle k's indices [start[k], start[k + 1])
+    centre_xy_m: np.ndarray  # (M, 2) float64, in mesh order
+    radius_m: np.ndarray  # (M,) float64: bounding circle of the footprint
+    height_m: np.ndarray  # (M,) float64
+    order: np.ndarray  # (M,) int64: scene.obstacles index of each mesh obstacle
+
+    def visible(self, poses: np.ndarray, *, mount_xyz_m: tuple[float, float, float],
+                pitch_rad: float, half_fov_tan: float, near_m: float, far_m: float
+                ) -> np.ndarray:
+        """(N, M) bool: may obstacle m appear in the camera of vehicle pose n?
+
+        Conservative: each obstacle's bounding cylinder against the frustum's side, near
+        and far planes of a camera mounted at ``mount_xyz_m`` (vehicle frame) and pitched
+        down by ``pitch_rad``; the top and bottom planes are not tested.
+        """
+        mx, my, mz = mount_xyz_m
+        c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
+        dx = self.centre_xy_m[None, :, 0] - (poses[:, 0:1] + c * mx - s * my)
+        dy = self.centre_xy_m[None, :, 1] - (poses[:, 1:2] + s * mx + c * my)
+        ahead = dx * c + dy * s  # horizontal distance along the heading [m]
+        lateral = dx * s - dy * c  # to the right [m]
+        cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+        # The optical axis dips by the pitch: heights between 0 and the obstacle's top
+        # shift a point's depth by sin(pitch) * (camera height - point height).
+        dz = np.stack([np.full_like(self.height_m, sp * mz), sp * (mz - self.height_m)])
+        z_hi, z_lo = dz.max(axis=0), dz.min(axis=0)
+        r = self.radius_m
+        depth_hi = cp * (ahead + r) + z_hi
+        depth_lo = cp * (ahead - r) + z_lo
+        side = half_fov_tan * (cp * ahead + z_hi) + math.sqrt(1.0 + (half_fov_tan * cp) ** 2) * r
+        return (depth_hi >= near_m) & (depth_lo <= far_m) & (np.abs(lateral) <= side)
+
+
+MERGE_GAP_INDICES = 360  # draw up to this many culled indices rather than issue another draw
+
+
+def draw_commands(index_start: np.ndarray, visible: np.ndarray) -> np.ndarray:
+    """Indirect draw commands (K, 5) uint32 (count, instances, first, base vertex, base
+    instance): one per run of visible obstacles of each camera, the camera as instance."""
+    k, m = visible.shape
+    padded = np.zeros((k, m + 2), np.int8)
+    padded[:, 1:-1] = visible
+    edges = np.diff(padded, axis=1)
+    cam, first = np.nonzero(edges == 1)
+    _, last = np.nonzero(edges == -1)  # exclusive
+    if len(first) == 0:
+        return np.zeros((0, 5), np.uint32)
+    i0, i1 = index_start[first], index_start[last]
+    # Merge runs of one camera separated by a few culled indices: fewer, longer draws.
+    join = (cam[1:] == cam[:-1]) & (i0[1:] - i1[:-1] <= MERGE_GAP_INDICES)
+    i0, cam = i0[np.concatenate([[True], ~join])], cam[np.concatenate([[True], ~join])]
+    i1 = i1[np.concatenate([~join, [True]])]
+    out = np.zeros((len(i0), 5), np.uint32)
+    out[:, 0], out[:, 1], out[:, 2], out[:, 4] = i1 - i0, 1, i0, cam
+    return out
+
+
+# ------------------------------------------------------------------------ ground image
+def ground_image(
+    scene: Scene, *, texel_m: float, margin_m: float, seed: int
+) -> GroundImage:
+    """Rasterise the scene's ground at ``texel_m`` (grown if the texture would be too big)."""
+    xmin, ymin, xmax, ymax = scene.bounds
+    x0, y0 = xmin - margin_m, ymin - margin_m
+    w_m, h_m = xmax - xmin + 2 * margin_m, ymax - ymin + 2 * margin_m
+    texel = texel_m
+    grow = max(math.sqrt(w_m * h_m / texel**2 / MAX_GROUND_TEXELS),
+               max(w_m, h_m) / texel / MAX_GROUND_SIDE)
+    if grow > 1.0:
+        texel = texel_m * grow * 1.001
+        log.warning("scene %r: ground texel grown from %.3f m to %.3f m to fit the texture "
+                    "limits", scene.name, texel_m, texel)
+    cols, rows = math.ceil(w_m / texel), math.ceil(h_m / texel)
+    to_px = _PixelMap(x0, y0, texel)
+    materials = _material_map(scene, rows, cols, to_px)
+    rng = np.random.default_rng(seed)
+    noises = [_noise_grid(rng, rows, cols, texel, scale_m) for scale_m in (0.9, 3.0, 11.0)]
+    ramp_x = np.minimum(np.arange(cols), np.arange(cols)[::-1]) * (texel / EDGE_FADE_M)
+    fade_x = np.clip(ramp_x, 0.0, 1.0).astype(np.float32)
+    table = np.array([(*MATERIALS[m][0], *MATERIALS[m][1:]) for m in MATERIAL_ORDER], np.float32)
+    marks = _marking_layers(scene)
+    rgba = np.empty((rows, cols, 4), dtype=np.uint8)
+    for r0 in range(0, rows, STRIP_ROWS):  # per channel, as (rows, cols, 3) gathers are slow
+        r1 = min(rows, r0 + STRIP_ROWS)
+        ry = np.arange(r0, r1)
+        ramp_y = np.minimum(ry, rows - 1 - ry) * (texel / EDGE_FADE_M)
+        fade = np.minimum(np.clip(ramp_y, 0, 1).astype(np.float32)[:, None], fade_x[None, :])
+        mat = materials[r0:r1]
+        grain = rng.random((r1 - r0, cols), dtype=np.float32) * 2.0 - 1.0
+        fine, mid, coarse = (_noise_eval(noise, r0, r1, cols) for noise in noises)
+        blotch = 0.6 * coarse + 0.4 * mid
+        gain = 1.0 + fade * (grain * table[:, 3][mat] + blotch * table[:, 4][mat])
+        covers = [(colour, _coverage(polys, r0, r1, cols, to_px)) for colour, polys in marks]
+        for ch in range(3):
+            lin = table[:, ch][mat] * gain
+            for colour, cover in covers:
+                lin += cover * (colour[ch] * (1.0 + 0.04 * grain) - lin)
+            rgba[r0:r1, :, ch] = _to_byte(encode(lin))
+        extra = 0.5 + 0.5 * fade * np.clip(0.5 * grain + 0.8 * fine + 0.6 * mid, -1.0, 1.0)
+        rgba[r0:r1, :, 3] = _to_byte(extra)
+    return GroundImage(rgba=rgba, origin_xy_m=(x0, y0), texel_m=texel)
+
+
+def _to_byte(unit: np.ndarray) -> np.ndarray:
+    """[0, 1] to uint8, rounded."""
+    return (unit * 255.0 + 0.5).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class _PixelMap:
+    """World metres to PIL pixel coordinates (PIL samples pixel centres at integers)."""
+
+    x0: float
+    y0: float
+    texel_m: float
+
+    def __call__(self, xy: np.ndarray, scale: int = 1, row0: int = 0) -> list[tuple]:
+        px = (np.asarray(xy, np.float64) - (self.x0, self.y0)) * (scale / self.texel_m) - 0.5
+        px[:, 1] -= row0 * scale
+        return [tuple(p) for p in px]
+
+
+def _material_map(scene: Scene, rows: int, cols: int, to_px: _PixelMap) -> np.ndarray:
+    """Material index per texel: off-road, then patches, then the drivable area's roads."""
+    index = {m: i for i, m in enumerate(MATERIAL_ORDER)}
+    img = Image.new("L", (cols, rows), index[scene.ground.offroad])
+    draw = ImageDraw.Draw(img)
+    for material, points in scene.ground.patches:
+        draw.polygon(to_px(np.asarray(points)), fill=index[material])
+    out = np.asarray(img).copy()
+    base = GroundMaterial.ASPHALT
+    out[_mask(scene.drivable, rows, cols, to_px)] = index[base]
+    for road in scene.roads:
+        if road.material is not base:
+            corridor = LineString(scene.centerlines[road.id]).buffer(
+                road.width_m / 2.0, cap_style="flat").intersection(scene.drivable)
+            out[_mask(corridor, rows, cols, to_px)] = index[road.material]
+    return out
+
+
+def _mask(geom, rows: int, cols: int, to_px: _PixelMap) -> np.ndarray:
+    """Texels inside a (multi)polygon, holes and islands in holes included."""
+    img = Image.new("L", (cols, rows), 0)
+    draw = ImageDraw.Draw(img)
+    polys = sorted(_polygons(geom), key=lambda p: -p.area)  # containers before islands
+    for poly in polys:
+        draw.polygon(to_px(np.asarray(poly.exterior.coords)), fill=255)
+        for hole in poly.interiors:
+            draw.polygon(to_px(np.asarray(hole.coords)), fill=0)
+    return np.asarray(img) > 0
+
+
+def _polygons(geom) -> list[Polygon]:
+    return [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and not g.is_empty]
+
+
+def _noise_grid(rng: np.random.Generator, rows: int, cols: int, texel_m: float,
+                scale_m: float) -> tuple[Image.Image, float]:
+    """A random lattice for value noise with features of about ``scale_m``."""
+    step = max(scale_m / texel_m, 1.0)  # texels per lattice cell
+    grid = rng.random((int(rows / step) + 3, int(cols / step) + 3), dtype=np.float32) * 2 - 1
+    return Image.fromarray(grid, mode="F"), step
+
+
+def _noise_eval(noise: tuple[Image.Image, float], r0: int, r1: int, cols: int) -> np.ndarray:
+    """Smooth value noise, about [-1, 1], on texture rows r0..r1 (the lattice, resampled)."""
+    grid, step = noise
+    box = (0.0, r0 / step, cols / step, r1 / step)
+    return np.asarray(grid.resize((cols, r1 - r0), Image.BICUBIC, box=box))
+
+
+def _marking_layers(scene: Scene) -> list[tuple[tuple[float, float, float], list[np.ndarray]]]:
+    """Markings grouped by colour, each as a list of quads and joint discs (K, 2) in metres."""
+    layers: dict[tuple[float, float, float], list[np.ndarray]] = {}
+    for marking in scene.markings:
+        pts = np.asarray(marking.points, np.float64)
+        pieces = _dashes(pts, marking.dash_m) if marking.dash_m else [pts]
+        out = layers.setdefault(tuple(marking.colour), [])
+        for piece in pieces:
+            out.extend(_stroke(piece, marking.width_m))
+    return list(layers.items())
+
+
+def _dashes(pts: np.ndarray, dash_m: tuple[float, float]) -> list[np.ndarray]:
+    """Cut a polyline into its painted pieces for an (on, off) dash pattern."""
+    line = LineString(pts)
+    on, off = dash_m
+    pieces = []
+    s = 0.0
+    while s < line.length:
+        piece = substring(line, s, min(s + on, line.length))
+        if isinstance(piece, LineString) and piece.length > 0:
+            pieces.append(np.asarray(piece.coords))
+        s += on + off
+    return pieces
+
+
+def _stroke(pts: np.ndarray, width_m: float) -> list[np.ndarray]:
+    """A polyline of a width as one quad per segment plus a disc at each inner joint."""
+    half = 0.5 * width_m
+    d = np.diff(pts, axis=0)
+    length = np.linalg.norm(d, axis=1)
+    keep = length > 1e-9
+    a, b, d, length = pts[:-1][keep], pts[1:][keep], d[keep], length[keep]
+    n = np.stack([-d[:, 1], d[:, 0]], axis=1) / length[:, None] * half
+    quads = np.stack([a + n, b + n, b - n, a - n], axis=1)
+    t = np.linspace(0.0, 2.0 * math.pi, 12, endpoint=False)
+    disc = np.stack([np.cos(t), np.sin(t)], axis=1) * half
+    return [*quads, *[p + disc for p in pts[1:-1]]]
+
+
+def _coverage(polys: list[np.ndarray], r0: int, r1: int, cols: int, to_px: _PixelMap) -> np.ndarray:
+    """Fraction of each texel of rows r0..r1 covered by the polygons (2 x 2 supersampled)."""
+    s = 2
+    img = Image.new("L", (cols * s, (r1 - r0) * s), 0)
+    draw = ImageDraw.Draw(img)
+    lo, hi = (r0 - 2) * to_px.texel_m + to_px.y0, (r1 + 2) * to_px.texel_m + to_px.y0
+    for poly in polys:
+        if poly[:, 1].max() >= lo and poly[:, 1].min() <= hi:
+            draw.polygon(to_px(poly, scale=s, row0=r0), fill=255)
+    return np.asarray(img.reduce(s), dtype=np.float32) * (1.0 / 255.0)
+
+
+# ------------------------------------------------------------------------ ground mesh
+GROUND_REACH_M = 20000.0  # the ground mesh ends within 0.01 deg of the horizon
+
+
+def ground_mesh(*, half_fov_tan: float, aspect: float, mount_z_m: float, pitch_rad: float,
+                to_clip: np.ndarray, rows: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """The ground as a fixed mesh in the camera's frame, for cameras without roll.
+
+    Rows of two vertices, evenly spaced from the image's bottom edge up to just below the
+    horizon (or to the top edge): vertices (2 rows, 6) float32 = clip position at depth 1
+    (``to_clip``: world to clip for a camera at x = y = 0 looking along +x) and the ground
+    point seen [ahead, left] in metres; and triangle indices int32. Screen-sized triangles
+    need no clipping, which would cost huge ground triangles their precision.
+    """
+    tv, h = half_fov_tan / aspect, mount_z_m
+    dip_bottom = pitch_rad + math.atan(tv)  # the bottom rays' angle below horizontal
+    if dip_bottom <= 0.0 or h / math.tan(dip_bottom) >= GROUND_REACH_M:
+        return np.zeros((0, 6), np.float32), np.zeros(0, np.int32)  # no ground in view
+    dip_top = pitch_rad - math.atan(tv)
+    if dip_top > 0.0 and h / math.tan(dip_top) < GROUND_REACH_M:
+        y_top = 1.0
+    else:  # the horizon is in view
+        y_top = math.tan(pitch_rad - math.atan(h / GROUND_REACH_M)) / tv
+    y = np.linspace(-1.0, y_top, rows)
+    ahead = h / np.tan(pitch_rad - np.arctan(y * tv))
+    depth = ahead * math.cos(pitch_rad) + h * math.sin(pitch_rad)  # along the optical axis
+    right = np.stack([-half_fov_tan * depth, half_fov_tan * depth], axis=1).ravel()
+    local = np.stack([np.repeat(ahead, 2), -right], axis=1)
+    points = np.column_stack([local, np.zeros(len(local)), np.ones(len(local))])
+    clip = points @ np.asarray(to_clip, np.float64).T
+    clip[:, 2] = clip[:, 3]  # depth 1: behind every obstacle
+    indices = np.arange(rows - 1)[:, None] * 2 + np.array([0, 1, 3, 0, 3, 2])
+    return np.hstack([clip, local]).astype(np.float32), indices.astype(np.int32).ravel()
+
+
+# ---------------------------------------------------------------------- obstacle mesh
+GLASS_RGB = (0.025, 0.03, 0.04)
+UNDERBODY_RGB = (0.025, 0.025, 0.025)
+ROUND_SIDES = 16  # facets of cylinders and cones
+
+
+class _MeshBuilder:
+    """Collects flat-shaded convex faces as (vertices, indices)."""
+
+    def __init__(self) -> None:
+        self.verts: list[np.ndarray] = []
+        self.idx: list[np.ndarray] = []
+        self.n = 0
+
+    def face(self, corners: np.ndarray, colour, seed: np.ndarray) -> None:
+        """A planar convex polygon (K, 3), counter-clockwise seen from outside, in one
+        colour (3,) or one per corner (K, 3)."""
+        normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+        normal /= np.linalg.norm(normal)
+        k = len(corners)
+        block = np.empty((k, 12), np.float32)
+        block[:, 0:3], block[:, 3:6], block[:, 6:9], block[:, 9:12] = corners, normal, colour, seed
+        self.verts.append(block)
+        fan = np.stack([np.zeros(k - 2), np.arange(1, k - 1), np.arange(2, k)], axis=1)
+        self.idx.append((fan + self.n).astype(np.uint32).ravel())
+        self.n += k
+
+    def prism(self, ring: np.ndarray, z0: float, z1: float, side, top, seed,
+              top_ring: np.ndarray | None = None) -> None:
+        """A convex footprint ``ring`` (K, 2, CCW) extruded from z0 to z1, with sides and a
+        top (no bottom); ``top_ring`` (edges parallel to ``ring``'s) tapers it. ``side`` is
+        one colour or a (bottom, top) pair of colours."""
+        k = len(ring)
+        upper = ring if top_ring is None else top_ring
+        bottom, top_c = (side, side) if np.ndim(side) == 1 else side
+        colours = np.array([bottom, bottom, top_c, top_c], np.float32)
+        for i in range(k):
+            j = (i + 1) % k
+            quad = np.array([[*ring[i], z0], [*ring[j], z0], [*upper[j], z1], [*upper[i], z1]])
+            self.face(quad, colours, seed)
+        self.face(np.column_stack([upper, np.full(k, z1)]), top, seed)
+
+    def cone(self, ring: np.ndarray, apex: np.ndarray, colour, seed) -> None:
+        k = len(ring)
+        for i in range(k):
+            a, b = ring[i], ring[(i + 1) % k]
+            self.face(np.array([[*a, 0.0], [*b, 0.0], apex]), colour, seed)
+
+
+def obstacle_mesh(scene: Scene) -> ObstacleMesh:
+    """Build every obstacle's solid; cars get an underbody, a body and a windowed cabin."""
+    obstacles = scene.obstacles
+    seeds = np.random.default_rng(12345).random((len(obstacles), 3))
+    centres = np.array([[o.pose.x, o.pose.y] for o in obstacles], np.float64).reshape(-1, 2)
+    order = _spatial_order(centres)
+    mb = _MeshBuilder()
+    starts = [0]
+    for k in order:
+        _add_obstacle(mb, obstacles[k], seeds[k])
+        starts.append(sum(len(i) for i in mb.idx))
+    verts = np.concatenate(mb.verts) if mb.verts else np.zeros((0, 12), np.float32)
+    idx = np.concatenate(mb.idx) if mb.idx else np.zeros(0, np.uint32)
+    return ObstacleMesh(
+        vertices=verts, indices=idx, index_start=np.asarray(starts, np.int64),
+        centre_xy_m=centres[order],
+        radius_m=np.array([0.5 * math.hypot(obstacles[k].length_m, obstacles[k].width_m)
+                           for k in order], np.float64),
+        height_m=np.array([obstacles[k].height_m for k in order], np.float64),
+        order=np.asarray(order, np.int64),
+    )
+
+
+def _add_obstacle(mb: _MeshBuilder, ob, seed: np.ndarray) -> None:
+    x, y, yaw = ob.pose.x, ob.pose.y, ob.pose.yaw
+    L, W, H, c = ob.length_m, ob.width_m, ob.height_m, ob.colour
+
+    def rect(length, width, dx=0.0) -> np.ndarray:
+        hl, hw = 0.5 * length, 0.5 * width
+        local = np.array([[-hl + dx, -hw], [hl + dx, -hw], [hl + dx, hw], [-hl + dx, hw]])
+        return _place(local, x, y, yaw)
+
+    if ob.shape is ObstacleShape.BOX and ob.kind is ObstacleKind.PARKED_CAR:
+        # A body whose sides darken towards the ground (wheels, shadow), and a cabin that
+        # narrows towards its roof, with dark windows all round.
+        mb.prism(rect(L, W), 0.0, 0.58 * H, (UNDERBODY_RGB, c), c, seed)
+        mb.prism(rect(0.55 * L, 0.86 * W, -0.06 * L), 0.58 * H, H, GLASS_RGB, c, seed,
+                 top_ring=rect(0.4 * L, 0.74 * W, -0.09 * L))
+    elif ob.shape is ObstacleShape.BOX:
+        mb.prism(rect(L, W), 0.0, H, c, c, seed)
+    else:
+        t = np.linspace(0.0, 2.0 * math.pi, ROUND_SIDES, endpoint=False)
+        ring = _place(np.stack([0.5 * L * np.cos(t), 0.5 * W * np.sin(t)], axis=1), x, y, yaw)
+        if ob.shape is ObstacleShape.CYLINDER:
+            mb.prism(ring, 0.0, H, c, c, seed)
+        else:
+            mb.cone(ring, np.array([x, y, H]), c, seed)
+
+
+def _place(local: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + (x, y)
+
+
+def _spatial_order(centres: np.ndarray, cell_m: float = 6.0) -> np.ndarray:
+    """Indices sorting points along a Morton (Z-order) curve of ``cell_m`` cells."""
+    if len(centres) == 0:
+        return np.zeros(0, np.int64)
+    cells = np.floor((centres - centres.min(axis=0)) / cell_m).astype(np.uint64)
+    cells = np.minimum(cells, 0xFFFF)
+    code = np.zeros(len(centres), np.uint64)
+    for bit in range(16):
+        for axis in range(2):
+            code |= ((cells[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(2 * bit + axis)
+    return np.argsort(code, kind="stable")
