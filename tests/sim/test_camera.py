@@ -107,6 +107,13 @@ def test_batch_gives_each_camera_exactly_its_single_image(renderer):
     assert np.abs(batch[0].astype(int) - batch[1]).mean() > 10
 
 
+def test_batch_sizes_come_and_go(renderer):
+    expected = renderer.render(POSES)
+    for n in (1, 2, 3, 4, 2, 1):  # more sizes than the Renderer keeps framebuffers for
+        assert renderer.render(POSES[:n]).tobytes() == expected[:n].tobytes(), n
+    assert len(renderer._layers) <= 3
+
+
 def test_out_buffer_is_filled_and_returned(renderer):
     out = np.zeros((2, H, W, 3), np.uint8)
     assert renderer.render(POSES[:2], out) is out
@@ -143,6 +150,27 @@ def test_sky_on_top_ground_below(renderer):
     assert np.ptp(road) < 8 and 60 < road.mean() < 100, road
     grass = image[66:72, :20].reshape(-1, 3).mean(axis=0)  # 10 m ahead, 10 m left: grass
     assert grass[1] > grass[0] + 20 and grass[1] > grass[2] + 20, grass
+
+
+def test_projection_matches_the_pinhole_model():
+    """A pitch-free camera: the horizon is the middle row; a pole 10 m ahead and 3 m to the
+    left is at x_ndc = -3 / (10 tan(45 deg)) = -0.3, i.e. column (1 - 0.3) / 2 * 360 = 126."""
+    cam = CameraConfig(pitch_rad=0.0, far_m=500.0)
+    pole = obstacle("pole", ObstacleKind.PILLAR, 20.0 + cam.mount_x_m + 10.0, 3.0,
+                    size=(0.4, 0.4), height=3.0, colour=RED)
+    with Renderer(make_scene([pole]), cam) as r:
+        image = r.render(np.array([[20.0, 0.0, 0.0]]))[0].astype(int)
+    row = image[H // 2 + 3]  # just below the camera's height: the pole's lower half
+    red = np.flatnonzero((row[:, 0] > 2 * row[:, 1] + 40) & (row[:, 0] > 100))
+    # 0.4 m wide at 10 m: 0.04 NDC = 7.2 px (a little more, seen at an angle)
+    assert 6 <= len(red) <= 10 and abs(red.mean() + 0.5 - 126.0) <= 1.0, red
+    sky, ground = image[H // 2 - 2, 300], image[H // 2 + 2, 300]  # far right: grass to 20 km
+    assert sky[2] > sky[0] + 40 and ground[1] > ground[2], (sky, ground)
+    with Renderer(make_scene(), CameraConfig()) as r:  # pitched down by 0.1 rad
+        image = r.render(np.array([[20.0, 0.0, 0.0]]))[0].astype(int)
+    horizon = (1.0 - math.tan(0.1) * 3.0) / 2.0 * H  # NDC y = tan(pitch) * aspect / tan(hfov/2)
+    above, below = image[int(horizon) - 2, 300], image[int(horizon) + 2, 300]
+    assert above[2] > above[0] + 40 and below[1] > below[2], (above, below)
 
 
 def test_a_different_yaw_sees_a_different_image(renderer):

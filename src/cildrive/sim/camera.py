@@ -169,14 +169,14 @@ class Appearance:
         zenith = np.array([0.13, 0.27, 0.62]) * (1 - overcast) + 0.45 * overcast
         horizon = np.array([0.55, 0.66, 0.80]) * (1 - overcast) + 0.6 * overcast
         return cls(
-            sun_azimuth_rad=2.0 * math.pi * u[0],
-            sun_elevation_rad=0.25 + 1.1 * u[1],
+            sun_azimuth_rad=float(2.0 * math.pi * u[0]),
+            sun_elevation_rad=float(0.25 + 1.1 * u[1]),
             sun_rgb=_rgb(warm * (0.45 + 0.55 * u[2]) * (1.0 - 0.6 * overcast)),
             ambient_rgb=_rgb(np.array([0.40, 0.42, 0.46]) * (0.65 + 0.6 * u[5])),
             sky_zenith_rgb=_rgb(zenith * (0.75 + 0.5 * u[6])),
             sky_horizon_rgb=_rgb(horizon * (0.8 + 0.4 * u[7])),
             ground_tint_rgb=_rgb(0.88 + 0.24 * u[8:11]),
-            ground_brightness=0.75 + 0.5 * u[11],
+            ground_brightness=float(0.75 + 0.5 * u[11]),
             ground_noise=float(0.8 * u[12] - 0.4),
             obstacle_jitter=float(0.3 * u[13]),
             obstacle_phase=_rgb(u[14:17]),
@@ -320,6 +320,7 @@ class Renderer:
 
     def _build(self) -> None:
         self._activate()
+        self._lens()
         ctx, cam, t = self.ctx, self.camera, self._per_pass
         layer_ext = next((e for e in LAYER_EXTENSIONS if e in ctx.extensions), None)
         if layer_ext is None:
@@ -386,11 +387,14 @@ class Renderer:
             self._indirect = self._gl(ctx.buffer(reserve=20 * 4 * t, dynamic=True))
 
     def _target(self, count: int) -> _Layers:
-        """A layered framebuffer of exactly ``count`` layers: clearing costs what it covers."""
-        layers = self._layers.get(count)
+        """A layered framebuffer of exactly ``count`` layers (clearing costs what it covers);
+        the last few sizes are kept."""
+        layers = self._layers.pop(count, None)
         if layers is None:
+            if len(self._layers) >= 3:
+                self._layers.pop(next(iter(self._layers))).release()
             layers = _Layers(self.ctx, self.camera.width, self.camera.height, count)
-            self._layers[count] = layers
+        self._layers[count] = layers  # most recently used last
         return layers
 
     # -------------------------------------------------------------------- rendering
@@ -478,23 +482,30 @@ class Renderer:
         """World-to-clip matrices (N, 4, 4) float32, transposed (OpenGL's column order),
         and each camera's [x m, y m, cos yaw, sin yaw] (N, 4) float32."""
         cam = self.camera
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        cs = np.column_stack([np.cos(poses[:, 2]), np.sin(poses[:, 2])])
+        eye = poses[:, :2] + cs @ self._mount  # the camera's x, y [m]
+        mt = np.empty((len(cs), 4, 4))  # transposed: mt[n, j, i] = matrix[n, i, j]
+        mt[:, :3] = np.einsum("ijk,nk->nji", self._basis, np.column_stack([cs, np.ones(len(cs))]))
+        eye3 = np.column_stack([eye, np.full(len(cs), cam.mount_z_m)])
+        mt[:, 3] = self._offset - np.einsum("nji,nj->ni", mt[:, :3], eye3)
+        eyes = np.column_stack([eye, cs]).astype(np.float32)
+        return mt.astype(np.float32), eyes
+
+    def _lens(self) -> None:
+        """The constant parts of the view-projection matrices (see ``_view_proj``)."""
+        cam = self.camera
         cp, sp, t = math.cos(cam.pitch_rad), math.sin(cam.pitch_rad), cam.half_fov_tan
-        eye = np.stack([poses[:, 0] + c * cam.mount_x_m - s * cam.mount_y_m,
-                        poses[:, 1] + s * cam.mount_x_m + c * cam.mount_y_m,
-                        np.full_like(c, cam.mount_z_m)], axis=1)
         n, f = cam.near_m, cam.far_m
         a, b = -(f + n) / (f - n), -2.0 * f * n / (f - n)
-        m = np.zeros((len(poses), 4, 4))
-        # rows: right / t, up * aspect / t, -a * forward (+ b), forward (clip w = depth)
-        m[:, 0, :3] = np.stack([s, -c, np.zeros_like(c)], axis=1) / t
-        m[:, 1, :3] = np.stack([c * sp, s * sp, np.full_like(c, cp)], axis=1) * (cam.aspect / t)
-        m[:, 3, :3] = np.stack([c * cp, s * cp, np.full_like(c, -sp)], axis=1)
-        m[:, 2, :3] = -a * m[:, 3, :3]
-        m[:, :, 3] = -np.einsum("nij,nj->ni", m[:, :, :3], eye)
-        m[:, 2, 3] += b
-        eyes = np.stack([eye[:, 0], eye[:, 1], c, s], axis=1).astype(np.float32)
-        return np.ascontiguousarray(m.transpose(0, 2, 1), dtype=np.float32), eyes
+        k = cam.aspect / t
+        # Row i of world-to-clip = basis[i] @ (cos yaw, sin yaw, 1): right / t,
+        # up * aspect / t, -a * forward, forward (clip w = depth along the optical axis).
+        right = [[0, 1 / t, 0], [-1 / t, 0, 0], [0, 0, 0]]
+        up = [[sp * k, 0, 0], [0, sp * k, 0], [0, 0, cp * k]]
+        fwd = np.array([[cp, 0, 0], [0, cp, 0], [0, 0, -sp]])
+        self._basis = np.array([right, up, -a * fwd, fwd])  # (4 rows, xyz, cos/sin/1)
+        self._offset = np.array([0.0, 0.0, b, 0.0])
+        self._mount = np.array([[cam.mount_x_m, cam.mount_y_m], [-cam.mount_y_m, cam.mount_x_m]])
 
     # -------------------------------------------------------------------- lifecycle
     def close(self) -> None:

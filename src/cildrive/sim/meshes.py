@@ -1,17 +1,20 @@
 """What the camera draws, built once from a :class:`~cildrive.sim.scene.Scene`, without OpenGL.
 
-Two products, both plain numpy arrays that :mod:`cildrive.sim.camera` uploads:
+Plain numpy arrays that :mod:`cildrive.sim.camera` uploads:
 
 * :func:`ground_image`: the ground seen from above, one texel per ``texel_m``, covering
-  the scene bounds plus a margin: off-road material, ground patches, the drivable area
-  in its road materials, painted markings (anti-aliased), and a subtle per-material
-  noise. Colours are stored display-encoded (``sqrt`` of linear, see ``encode``); the
-  alpha channel holds a second, zero-mean noise layer that an
-  :class:`~cildrive.sim.camera.Appearance` can mix in per camera.
-* :func:`obstacle_mesh`: every obstacle as flat-shaded, indexed triangles with face
-  normals (parked cars as a dark underbody, a body and a cabin with dark windows),
+  the scene bounds plus a margin. Layers from the bottom: the off-road material, ground
+  patches, the drivable area in its road materials, painted markings (2 x 2 supersampled),
+  with a subtle per-material noise that fades out towards the border (so that the
+  clamped edge continues as plain ground). Colours are stored display-encoded (``sqrt``
+  of linear, see :func:`encode`); the alpha channel holds a second, zero-mean noise layer
+  that an :class:`~cildrive.sim.camera.Appearance` can mix in per camera.
+* :func:`ground_mesh`: the ground as a fixed mesh in the camera's frame.
+* :func:`obstacle_mesh`: every obstacle as indexed triangles with face normals (parked
+  cars as a body darkening towards the ground and a tapered cabin with dark windows),
   sorted along a space-filling curve so that what one camera sees is a few contiguous
-  index ranges.
+  index ranges; :meth:`ObstacleMesh.visible` and :func:`draw_commands` turn poses into
+  those ranges.
 
 Units: metres, world frame x east, y north, z up. Colours: linear RGB in [0, 1].
 """
