@@ -183,7 +183,9 @@ class DriveBatch:
             self.progress_m >= route_len - ROUTE_END_TOLERANCE_M
         )
         self.outcome[done_route] = Outcome.SUCCESS
-        timed_out = stepped & (self.outcome == Outcome.RUNNING) & (self.time_s >= self.timeout_s)
+        # A tolerance, as time_s sums 0.1 s steps in floating point (120 of them < 12.0).
+        timed_out = stepped & (self.outcome == Outcome.RUNNING) & (
+            self.time_s >= self.timeout_s - 1e-9)
         self.outcome[timed_out] = Outcome.TIMEOUT
         self._update_purpose(np.flatnonzero(stepped))
         reward = np.where(stepped, self.progress_m - before, 0.0) - cfg.crash_penalty * newly_crashed
