@@ -76,7 +76,7 @@ def bench_sim(
             render_ms.append(1e3 * t_render / steps)
             physics_ms.append(1e3 * (t_phys / steps) - render_ms[-1])
         renderer = env.batch.renderer
-        gl = renderer.gl_renderer if renderer is not None and hasattr(renderer, "gl_renderer") else ""
+        gl = getattr(renderer, "gl_renderer", "") if renderer is not None else ""
     finally:
         env.close()
     return {

@@ -20,6 +20,15 @@ class SceneError(CildriveError):
         super().__init__(f"{where}: {reason}" if where else reason)
 
 
+class DatasetError(CildriveError):
+    """A dataset file is missing, malformed, incompatible with a request, or misused."""
+
+    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None):
+        self.file, self.key, self.reason = file, key, reason
+        where = ": ".join(p for p in (file, key) if p)
+        super().__init__(f"{where}: {reason}" if where else reason)
+
+
 class ConfigError(CildriveError):
     """A configuration value is missing, of the wrong type or out of range."""
 

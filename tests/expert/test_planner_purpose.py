@@ -124,7 +124,7 @@ def test_pose_noise_needs_a_generator_and_is_seeded() -> None:
 
 
 def test_bad_purpose_config() -> None:
-    with pytest.raises(ConfigError, match="purpose.alpha_m"):
+    with pytest.raises(ConfigError, match=r"purpose\.alpha_m"):
         PurposeConfig(alpha_m=-1.0)
-    with pytest.raises(ConfigError, match="purpose.beta_rad"):
+    with pytest.raises(ConfigError, match=r"purpose\.beta_rad"):
         PurposeConfig(beta_rad=4.0)

@@ -14,8 +14,16 @@ from cildrive.bench import tracking_actions
 from cildrive.errors import ConfigError
 from cildrive.sim.env import CILDriveEnv
 from cildrive.sim.generator import generate_scene
-from cildrive.sim.scene import Node, Obstacle, ObstacleKind, ObstacleShape, Pose2D, Road, Scene
-from cildrive.sim.scene import StartPose
+from cildrive.sim.scene import (
+    Node,
+    Obstacle,
+    ObstacleKind,
+    ObstacleShape,
+    Pose2D,
+    Road,
+    Scene,
+    StartPose,
+)
 from cildrive.sim.scene_io import dump_scene
 from cildrive.sim.vector_env import CILDriveVectorEnv
 
@@ -51,7 +59,7 @@ def test_check_env_generated_scene_file(tmp_path) -> None:  # type: ignore[no-un
     path = dump_scene(generate_scene("parking_lot", 3), tmp_path / "lot.yaml")
     env = gym.make("cildrive/Scene-v0", scene=str(path), config=SMALL)
     check_env(env.unwrapped, skip_render_check=True)
-    obs, info = env.reset(seed=1)
+    _, info = env.reset(seed=1)
     assert info["route_length_m"] > 0
     env.close()
 
@@ -97,7 +105,7 @@ def test_crash_into_wall_is_reported_with_what_and_where() -> None:
     env = CILDriveEnv(corridor(obstacle_at=20.0), config={**SMALL, "render": False})
     env.reset(seed=0)
     for _ in range(200):
-        obs, reward, term, trunc, info = env.step(np.array([0.0, 5.0], dtype=np.float32))
+        _, reward, term, trunc, info = env.step(np.array([0.0, 5.0], dtype=np.float32))
         if term or trunc:
             break
     assert term and not trunc
@@ -168,13 +176,13 @@ def test_vector_env_autoresets_next_step() -> None:
     venv.reset(seed=0)
     done_at = None
     for t in range(200):
-        _, rew, term, trunc, infos = venv.step(np.array([[0.0, 5.0], [0.0, 0.0]]))
+        _, _, term, _, infos = venv.step(np.array([[0.0, 5.0], [0.0, 0.0]]))
         if term[0]:
             done_at = t
             assert infos["_crash"][0] and not infos["_crash"][1]
             break
     assert done_at is not None
-    _, rew, term, trunc, infos = venv.step(np.array([[0.0, 5.0], [0.0, 0.0]]))
+    _, rew, term, _, infos = venv.step(np.array([[0.0, 5.0], [0.0, 0.0]]))
     assert rew[0] == 0.0 and not term[0]  # the reset step
     assert infos["outcome"][0] == "running" and infos["progress_m"][0] < 1.0
     venv.close()

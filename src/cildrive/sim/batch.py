@@ -188,7 +188,8 @@ class DriveBatch:
             self.time_s >= self.timeout_s - 1e-9)
         self.outcome[timed_out] = Outcome.TIMEOUT
         self._update_purpose(np.flatnonzero(stepped))
-        reward = np.where(stepped, self.progress_m - before, 0.0) - cfg.crash_penalty * newly_crashed
+        progress = np.where(stepped, self.progress_m - before, 0.0)
+        reward = progress - cfg.crash_penalty * newly_crashed
         return StepResult(reward=reward, terminated=newly_crashed | done_route,
                           truncated=timed_out)
 

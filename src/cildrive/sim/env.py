@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import fields, replace
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -97,7 +97,7 @@ def action_space(config: SimConfig) -> spaces.Box:
 class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
     """One vehicle in a scene of the embedded simulator (see the module docstring)."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,

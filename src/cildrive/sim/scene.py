@@ -13,6 +13,7 @@ points along +x, and positive yaw turns counter-clockwise (to the left).
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -327,7 +328,7 @@ def transform_points(local: np.ndarray, x: float, y: float, yaw: float) -> np.nd
 def densify(points: np.ndarray, step_m: float) -> np.ndarray:
     """Insert points so that consecutive points are at most ``step_m`` apart."""
     out = [points[:1]]
-    for a, b in zip(points[:-1], points[1:], strict=True):
+    for a, b in itertools.pairwise(points):
         n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step_m))
         t = np.arange(1, n + 1)[:, None] / n
         out.append(a + t * (b - a))

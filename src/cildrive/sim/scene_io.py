@@ -30,8 +30,8 @@ from cildrive.sim.scene import (
     DEFAULT_COLOUR,
     DEFAULT_HEIGHT_M,
     DEFAULT_SHAPE,
-    AreaEdits,
     ArcSegment,
+    AreaEdits,
     Ground,
     GroundMaterial,
     Intersection,
@@ -110,7 +110,7 @@ def _key_path(parts: Any) -> str:
 
 
 def _schema_error_reason(err: jsonschema.ValidationError) -> str:
-    if err.absolute_path and err.absolute_path[-1] == "colour" or (
+    if (err.absolute_path and err.absolute_path[-1] == "colour") or (
         len(err.absolute_path) > 1 and err.absolute_path[-2] == "colour"
     ):
         return (f"a colour is [r, g, b] in 0..1, '#rrggbb' or one of "
@@ -268,7 +268,8 @@ class _Builder:
         else:
             segs = tuple(
                 LineSegment(length_m=float(s["line"])) if "line" in s
-                else ArcSegment(radius_m=float(s["arc"]["radius"]), angle_rad=float(s["arc"]["angle"]))
+                else ArcSegment(radius_m=float(s["arc"]["radius"]),
+                                angle_rad=float(s["arc"]["angle"]))
                 for s in r["segments"]
             )
             ex, ey, _ = segments_end((a.x, a.y), float(r["heading"]), segs)

@@ -15,7 +15,7 @@ where ``_crash`` is true.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -23,13 +23,19 @@ from gymnasium.vector.utils import batch_space
 
 from cildrive.sim.batch import DriveBatch, Outcome
 from cildrive.sim.config import SimConfig
-from cildrive.sim.env import SceneSource, action_space, make_config, observation_space, resolve_scene
+from cildrive.sim.env import (
+    SceneSource,
+    action_space,
+    make_config,
+    observation_space,
+    resolve_scene,
+)
 
 
 class CILDriveVectorEnv(VectorEnv):
     """``num_envs`` vehicles in one scene, batched natively."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 10,
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10,
                 "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
