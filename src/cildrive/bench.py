@@ -1,11 +1,13 @@
 """What ``cildrive bench`` measures.
 
-``bench sim`` steps the batched env with a simple route-tracking controller (pure pursuit
-on the route, privileged, as an expert would drive) so that vehicles drive realistic
-views instead of crashing at once, and reports camera frames rendered and simulated per
-second: ``envs * steps / seconds``, the median of ``repeats`` timed runs after a warm-up.
-It also times the two halves of a step apart (physics with collisions, and rendering
-with read-back) so that a shortfall can be located.
+``bench sim`` steps the batched env with the expert driver
+(:class:`cildrive.expert.driver.ExpertDriver`: pure pursuit on the route with obstacle
+avoidance) so that vehicles drive realistic views instead of crashing at once, and
+reports camera frames rendered and simulated per second: ``envs * steps / seconds``, the
+median of ``repeats`` timed runs after a warm-up. The expert's own time is measured apart
+(``driver_ms_per_step``) and left out of ``fps``, which is the env's. It also times the two
+halves of a step apart (physics with collisions, and rendering with read-back) so that a
+shortfall can be located.
 """
 
 from __future__ import annotations
@@ -26,7 +28,8 @@ LOOKAHEAD_M = 5.0
 
 
 def tracking_actions(env: CILDriveVectorEnv) -> np.ndarray:
-    """Pure-pursuit steering towards a point ``LOOKAHEAD_M`` ahead on each route."""
+    """Pure-pursuit steering towards a point ``LOOKAHEAD_M`` ahead on each route (a
+    minimal controller for simulator tests; the benchmark drives with the expert)."""
     b = env.batch
     poses = b.vehicles.poses()
     wheelbase = b.config.vehicle.wheelbase_m
@@ -55,26 +58,33 @@ def bench_sim(
     config = make_config(SimConfig(action_mode=ActionMode.STEER_SPEED),
                          camera={"width": width, "height": height})
     env = CILDriveVectorEnv(num_envs=envs, scene=scene, config=config)
+    from cildrive.expert.driver import ExpertDriver
+
+    expert = ExpertDriver(env.scene, config.vehicle)  # plans each new route itself
     try:
         env.reset(seed=seed)
         for _ in range(warmup):
-            env.step(tracking_actions(env))
-        fps_runs, physics_ms, render_ms = [], [], []
+            env.step(expert.act(None, env.batch))
+        fps_runs, physics_ms, render_ms, driver_ms = [], [], [], []
         for _ in range(repeats):
-            t_phys = t_render = 0.0
+            t_phys = t_render = t_driver = 0.0
             t0 = time.perf_counter()
             for _ in range(steps):
-                a = tracking_actions(env)
                 t1 = time.perf_counter()
-                env.step(a)
-                t_phys += time.perf_counter() - t1
+                a = expert.act(None, env.batch)
                 t2 = time.perf_counter()
+                env.step(a)
+                t3 = time.perf_counter()
                 env.batch.render()
-                t_render += time.perf_counter() - t2
-            elapsed = time.perf_counter() - t0 - t_render  # the extra render is timed apart
+                t_render += time.perf_counter() - t3
+                t_phys += t3 - t2
+                t_driver += t2 - t1
+            # The extra render and the expert are timed apart.
+            elapsed = time.perf_counter() - t0 - t_render - t_driver
             fps_runs.append(envs * steps / elapsed)
             render_ms.append(1e3 * t_render / steps)
             physics_ms.append(1e3 * (t_phys / steps) - render_ms[-1])
+            driver_ms.append(1e3 * t_driver / steps)
         renderer = env.batch.renderer
         gl = getattr(renderer, "gl_renderer", "") if renderer is not None else ""
     finally:
@@ -91,6 +101,7 @@ def bench_sim(
         "fps_runs": fps_runs,
         "render_ms_per_step": statistics.median(render_ms),
         "physics_ms_per_step": statistics.median(physics_ms),
+        "driver_ms_per_step": statistics.median(driver_ms),
         "gl_renderer": gl,
         "cpus": os.cpu_count(),
         "machine": platform.machine(),
