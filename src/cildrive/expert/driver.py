@@ -1,0 +1,217 @@
+"""The expert driver: pure pursuit on the planned route, obstacle avoidance, speed rule.
+
+The expert is privileged: it reads the route, the vehicle's pose and speed, and the
+scene's obstacles and drivable area. Nothing else in cildrive may (a learned policy sees
+only its observation). It drives N vehicles of one :class:`~cildrive.sim.batch.DriveBatch`
+at once: :meth:`ExpertDriver.reset` gives slot ``i`` its plan (and builds the route's
+avoidance zones, once), :meth:`ExpertDriver.act` returns the (N, 2) actions
+``[steer_norm, target_speed_mps]`` of every slot.
+
+Per vehicle and control step:
+
+1. ``Ld = lookahead_gain_s * v + lookahead_base_m`` (at most ``lookahead_max_m``);
+2. the look-ahead point: where the route first leaves the circle of radius ``Ld``
+   around the rear axle (:mod:`cildrive.expert.pure_pursuit`);
+3. avoidance: the point moves orthogonal to the vehicle's heading by the offset of the
+   zone ahead (:mod:`cildrive.expert.avoidance`), divided by the cosine of the angle
+   between heading and path, so that it lands on the line offset from the path;
+4. ``delta = atan(2 L sin(alpha) / Ld)`` to that point; steering wheel = ``delta`` times
+   the steering ratio, clipped to +-540 deg; normalised by full lock;
+5. target speed from the normalised steering (:mod:`cildrive.expert.speed`).
+
+See docs/expert.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from cildrive.errors import ConfigError
+from cildrive.expert.avoidance import AvoidanceConfig, AvoidanceProfile, ObstacleMap
+from cildrive.expert.planner import GlobalPlanner, Plan
+from cildrive.expert.pure_pursuit import (
+    lookahead_distance,
+    lookahead_point,
+    pure_pursuit_delta,
+    round_corners,
+    wheel_from_delta,
+)
+from cildrive.expert.speed import SpeedRule
+from cildrive.sim.roadgraph import Route
+from cildrive.sim.scene import Scene
+from cildrive.sim.vehicle import VehicleParams
+
+if TYPE_CHECKING:
+    from cildrive.sim.batch import DriveBatch
+
+MIN_COS = 0.5  # the shift is stretched by at most 2 when heading across the path
+PROJECT_BACK_M = 3.0  # progress along the pursued path is searched in this window [m]
+PROJECT_AHEAD_M = 8.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExpertConfig:
+    """How the expert drives. ``avoidance=None`` drives the route blind to obstacles."""
+
+    lookahead_base_m: float = 2.5  # Ld0
+    lookahead_gain_s: float = 0.4  # k: Ld grows by k metres per m/s
+    lookahead_max_m: float = 8.0
+    corner_radius_m: float = 4.0  # corners of the route at nodes are rounded to this; 0: not
+    avoidance: AvoidanceConfig | None = field(default_factory=AvoidanceConfig)
+    speed: SpeedRule = field(default_factory=SpeedRule)
+
+    def __post_init__(self) -> None:
+        for name in ("lookahead_base_m", "lookahead_gain_s", "lookahead_max_m",
+                     "corner_radius_m"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"expert.{name}: must be a finite number, got {v!r}")
+        if not self.lookahead_base_m > 0:
+            raise ConfigError(f"expert.lookahead_base_m: must be > 0, got {self.lookahead_base_m}")
+        if self.lookahead_gain_s < 0:
+            raise ConfigError(f"expert.lookahead_gain_s: must be >= 0, got {self.lookahead_gain_s}")
+        if self.corner_radius_m < 0:
+            raise ConfigError(f"expert.corner_radius_m: must be >= 0, got {self.corner_radius_m}")
+        if self.lookahead_max_m < self.lookahead_base_m:
+            raise ConfigError(f"expert.lookahead_max_m: must be >= lookahead_base_m "
+                              f"({self.lookahead_base_m}), got {self.lookahead_max_m}")
+        if self.avoidance is not None and not isinstance(self.avoidance, AvoidanceConfig):
+            raise ConfigError("expert.avoidance: must be an AvoidanceConfig or None")
+        if not isinstance(self.speed, SpeedRule):
+            raise ConfigError("expert.speed: must be a SpeedRule")
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any]) -> ExpertConfig:
+        """An ExpertConfig from plain values (nested dicts for ``avoidance`` and ``speed``;
+        ``avoidance: null`` turns avoidance off)."""
+        values = dict(values)
+        _check_keys("expert", values, cls)
+        if isinstance(values.get("avoidance"), dict):
+            _check_keys("expert.avoidance", values["avoidance"], AvoidanceConfig)
+            values["avoidance"] = AvoidanceConfig(**values["avoidance"])
+        if isinstance(values.get("speed"), dict):
+            _check_keys("expert.speed", values["speed"], SpeedRule)
+            values["speed"] = SpeedRule(**values["speed"])
+        return cls(**values)
+
+
+def _check_keys(where: str, values: dict[str, Any], cls: type) -> None:
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+
+
+@dataclass
+class _Slot:
+    plan: Plan
+    path: Route  # the route with rounded corners: what is pursued
+    profile: AvoidanceProfile
+    progress_m: float = 0.0  # along ``path``
+
+
+class ExpertDriver:
+    """Pure pursuit with obstacle avoidance for the vehicles of one batch.
+
+    Follows the driver protocol of :mod:`cildrive.rollout`: ``reset(slot, plan, rng)``
+    and ``act(obs, batch)``. After each :meth:`act`, ``lookahead_xy`` (N, 2) and
+    ``shift_m`` (N,) hold the look-ahead points and shifts used, for plots and tests.
+    """
+
+    def __init__(self, scene: Scene, vehicle: VehicleParams | None = None,
+                 config: ExpertConfig | None = None):
+        self.scene = scene
+        self.vehicle = vehicle or VehicleParams()
+        self.config = config or ExpertConfig()
+        self.obstacles = ObstacleMap(scene)
+        self.planner = GlobalPlanner(scene)
+        self.slots: dict[int, _Slot] = {}
+        self.lookahead_xy = np.zeros((0, 2))
+        self.shift_m = np.zeros(0)
+
+    def reset(self, slot: int, plan: Plan, rng: np.random.Generator | None = None) -> None:
+        """Give ``slot`` a new plan (a new episode); the expert draws no random numbers."""
+        cfg = self.config
+        path = round_corners(plan.route, cfg.corner_radius_m)
+        profile = (self.obstacles.profile(path, self.vehicle, cfg.avoidance)
+                   if cfg.avoidance is not None else AvoidanceProfile(()))
+        self.slots[int(slot)] = _Slot(plan, path, profile)
+
+    def path(self, slot: int) -> Route:
+        """The path ``slot`` pursues: its route with the corners rounded."""
+        return self.slots[int(slot)].path
+
+    def profile(self, slot: int) -> AvoidanceProfile:
+        """The avoidance zones of ``slot``'s route."""
+        return self.slots[int(slot)].profile
+
+    def act(self, obs: dict[str, np.ndarray] | None, batch: DriveBatch) -> np.ndarray:
+        """Actions (N, 2) ``[steer_norm, target_speed_mps]`` for every vehicle of ``batch``;
+        zeros for slots whose episode has ended. A slot whose route is not the one of its
+        plan (an env reset the expert was not told of, e.g. an autoreset) is planned anew,
+        so the expert can drive any env over this scene; ``obs`` is not used."""
+        from cildrive.sim.batch import Outcome
+
+        n = batch.n
+        poses = batch.vehicles.poses()
+        speeds = batch.vehicles.speed_mps
+        out = np.zeros((n, 2))
+        targets = poses[:, :2].copy()
+        self.shift_m = np.zeros(n)
+        live = np.zeros(n, dtype=bool)
+        for i in range(n):
+            route = batch.routes[i]
+            if route is None or batch.outcome[i] != Outcome.RUNNING:
+                continue
+            st = self.slots.get(i)
+            if st is None or st.plan.route is not route:  # a reset the expert was not told of
+                self.reset(i, self.planner.plan(route))
+                st = self.slots[i]
+            st.progress_m, _ = st.path.project(
+                poses[i, :2], st.progress_m - PROJECT_BACK_M, st.progress_m + PROJECT_AHEAD_M)
+            targets[i], self.shift_m[i] = self._target(st, poses[i], float(speeds[i]))
+            live[i] = True
+        self.lookahead_xy = targets
+        if live.any():
+            p = self.vehicle
+            delta = pure_pursuit_delta(poses[live], targets[live], p.wheelbase_m)
+            wheel = wheel_from_delta(delta, p.steering_ratio, p.max_steer_wheel_rad)
+            steer = wheel / p.max_steer_wheel_rad
+            out[live, 0] = steer
+            out[live, 1] = self.config.speed.target(steer)
+        return out
+
+    def command(self, slot: int, pose: np.ndarray, speed_mps: float, progress_m: float
+                ) -> tuple[float, float]:
+        """``(steer_norm, target_speed_mps)`` for one vehicle outside a batch, with its
+        progress ``progress_m`` along :meth:`path` given (for tests)."""
+        st = self.slots[int(slot)]
+        st.progress_m = float(progress_m)
+        target, _ = self._target(st, np.asarray(pose, dtype=np.float64), float(speed_mps))
+        p = self.vehicle
+        delta = float(pure_pursuit_delta(pose, target, p.wheelbase_m))
+        steer = float(wheel_from_delta(delta, p.steering_ratio, p.max_steer_wheel_rad)
+                      ) / p.max_steer_wheel_rad
+        return steer, float(self.config.speed.target(steer))
+
+    def _target(self, st: _Slot, pose: np.ndarray, speed_mps: float) -> tuple[np.ndarray, float]:
+        """The (shifted) look-ahead point of one vehicle, and its shift [m]."""
+        cfg = self.config
+        route = st.path
+        ld = float(lookahead_distance(speed_mps, cfg.lookahead_base_m, cfg.lookahead_gain_s,
+                                      cfg.lookahead_max_m))
+        point, s_look = lookahead_point(route, pose[:2], st.progress_m, ld)
+        if cfg.avoidance is None or not st.profile.zones:
+            return point, 0.0
+        shift = st.profile.shift(st.progress_m, s_look)
+        if shift == 0.0:
+            return point, 0.0
+        k = min(int(np.searchsorted(route.arc_m, s_look)), len(route.arc_m) - 1)
+        cos = max(math.cos(float(pose[2]) - float(route.headings_rad[k])), MIN_COS)
+        yaw = float(pose[2])
+        normal = np.array([-math.sin(yaw), math.cos(yaw)])  # the vehicle's left
+        return point + (shift / cos) * normal, shift

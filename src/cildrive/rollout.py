@@ -1,0 +1,392 @@
+"""The closed-loop harness: seeded runs of a driver through a scene, in a batched env.
+
+One harness serves the expert's evaluation, data collection (through ``on_step``) and,
+later, the evaluation of learned policies. :func:`run_episodes` drives ``runs`` episodes,
+``batch_size`` at a time, in one :class:`~cildrive.sim.vector_env.CILDriveVectorEnv` with
+autoreset disabled; a slot whose episode ends takes the next run.
+
+Randomness: run ``r`` owns ``np.random.SeedSequence(seed).spawn(runs)[r]``, split into
+four generators (the env's start pose and route, the purpose logic's pose noise, the
+driver, the steering noise). Nothing else draws random numbers, and the vehicles of a
+batch do not interact, so a run's result depends on ``seed`` and ``r`` only: not on the
+batch size, nor on which slot it ran in. Reproduce run ``r`` alone with
+``SeedSequence(seed, spawn_key=(r,))``.
+
+Per slot, the global planner plans the route the env reset drew, and a
+:class:`~cildrive.expert.purpose.PurposeSelector` decides the driving purpose in the
+env's purpose provider, so ``obs["purpose"]`` is the paper's ``d``. With a
+:class:`~cildrive.expert.noise.NoiseConfig`, steering noise is added to what the car
+executes; the driver's own (clean) steering stays the label.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+import shapely
+
+from cildrive.expert.noise import NoiseConfig, SteeringNoise
+from cildrive.expert.planner import GlobalPlanner, Plan
+from cildrive.expert.purpose import PurposeConfig, PurposeSelector
+from cildrive.purposes import DrivingPurpose
+from cildrive.sim.batch import DriveBatch, Outcome
+from cildrive.sim.config import SimConfig
+from cildrive.sim.env import SceneSource, resolve_scene
+from cildrive.sim.scene import Scene
+
+log = logging.getLogger(__name__)
+
+EVAL_START_LATERAL_NOISE_M = 0.3  # perturbed starts: std of the sideways offset [m]
+EVAL_START_YAW_NOISE_RAD = 0.05  # and of the heading [rad]
+
+
+@runtime_checkable
+class Driver(Protocol):
+    """What the harness drives with.
+
+    ``reset(slot, plan, rng)`` starts slot ``slot`` on a new episode with its plan (the
+    route and its intersection commands) and the run's own generator. ``act(obs, batch)``
+    returns actions (N, 2) ``[steer_norm, target_speed_mps]`` for all N slots (rows of
+    slots not running are ignored).
+
+    ``obs`` holds the batched observation (``image`` (N, H, W, 3) uint8, ``speed`` (N, 1),
+    ``purpose`` (N,)). A learned policy must read ``obs`` only. ``batch`` is the
+    simulator's privileged state (poses, routes, obstacles): only the expert may read it.
+    """
+
+    def reset(self, slot: int, plan: Plan, rng: np.random.Generator) -> None: ...
+
+    def act(self, obs: dict[str, np.ndarray], batch: DriveBatch) -> np.ndarray: ...
+
+
+DriverFactory = Callable[[Scene, SimConfig], Driver]
+StepCallback = Callable[[int, dict[str, Any]], None]
+
+
+@dataclass
+class EpisodeResult:
+    """How one run went. Arrays are per control step (T of them), at observation time."""
+
+    run_id: int
+    seed: int  # the root seed; the run's generators come from SeedSequence(seed).spawn(runs)
+    scene: str
+    start: str  # the scene's start id
+    outcome: str  # "success", "crash" or "timeout"
+    crash: dict[str, Any] | None  # kind, obstacle_id, obstacle_kind, x, y, time_s
+    route_length_m: float
+    route_completion: float  # progress / route length, in [0, 1]; 1 for a success
+    distance_m: float  # driven
+    duration_s: float
+    steps: int
+    mean_abs_lateral_error_m: float  # from the route, after each step
+    max_abs_lateral_error_m: float
+    min_clearance_m: float | None  # footprint to the nearest obstacle; None: no obstacles
+    min_edge_clearance_m: float  # footprint to the edge of the drivable area
+    noisy: bool  # steering noise was on in this episode
+    noise_events: int
+    trajectory: np.ndarray = field(repr=False)  # (T, 3) rear-axle poses [m, m, rad]
+    final_pose: np.ndarray = field(repr=False)  # (3,) where it ended
+    purposes: np.ndarray = field(repr=False)  # (T,) int, DrivingPurpose values
+    speed_mps: np.ndarray = field(repr=False)  # (T,)
+    steer_label_wheel_deg: np.ndarray = field(repr=False)  # (T,) what the driver wanted
+    steer_applied_wheel_deg: np.ndarray = field(repr=False)  # (T,) what the car executed
+
+    @property
+    def steering(self) -> np.ndarray:
+        """The steering the car executed (T,) [deg at the steering wheel]."""
+        return self.steer_applied_wheel_deg
+
+    def summary(self) -> dict[str, Any]:
+        """The scalar fields as plain JSON-ready values (no arrays)."""
+        out: dict[str, Any] = {}
+        for key in ("run_id", "seed", "scene", "start", "outcome", "crash", "route_length_m",
+                    "route_completion", "distance_m", "duration_s", "steps",
+                    "mean_abs_lateral_error_m", "max_abs_lateral_error_m", "min_clearance_m",
+                    "min_edge_clearance_m", "noisy", "noise_events"):
+            v = getattr(self, key)
+            out[key] = round(v, 4) if isinstance(v, float) else v
+        out["spawn_key"] = [self.run_id]
+        out["final_pose"] = [round(float(v), 4) for v in self.final_pose]
+        return out
+
+
+def evaluation_sim_config(**overrides: Any) -> SimConfig:
+    """The SimConfig of closed-loop evaluation: perturbed starts, then ``overrides``."""
+    values: dict[str, Any] = {"start_lateral_noise_m": EVAL_START_LATERAL_NOISE_M,
+                              "start_yaw_noise_rad": EVAL_START_YAW_NOISE_RAD}
+    values.update(overrides)
+    return SimConfig(**values)
+
+
+# ------------------------------------------------------------------------------ harness
+def run_episodes(
+    scene: SceneSource,
+    driver: Driver | DriverFactory,
+    *,
+    runs: int,
+    seed: int,
+    sim_config: SimConfig | None = None,
+    purpose_config: PurposeConfig | None = None,
+    noise_config: NoiseConfig | None = None,
+    batch_size: int = 16,
+    on_step: StepCallback | None = None,
+    on_episode_end: Callable[[int, EpisodeResult], None] | None = None,
+    progress: bool = True,
+) -> list[EpisodeResult]:
+    """Drive ``runs`` seeded episodes and return their results in run order.
+
+    ``driver`` is a :class:`Driver`, or a factory ``make_driver(scene, sim_config)``.
+    ``sim_config`` defaults to :func:`evaluation_sim_config`. ``on_step(run_id, step)`` is
+    called for every control step of every run, with ``step`` holding ``image`` (H, W, 3)
+    uint8 (what the driver saw), ``purpose`` (int), ``speed_mps``, ``pose`` (3,),
+    ``steer_label_wheel_deg`` (the driver's clean steering), ``steer_applied_wheel_deg``
+    and ``target_speed_mps`` (what the car executed, after noise), ``crashed`` (this step
+    ended in a crash), ``frame`` and ``time_s``. ``on_episode_end(run_id, result)`` is
+    called as each run ends.
+    """
+    if runs < 0 or batch_size < 1:
+        raise ValueError(f"need runs >= 0 and batch_size >= 1, got {runs}, {batch_size}")
+    if runs == 0:
+        return []
+    scene = resolve_scene(scene)
+    cfg = sim_config if sim_config is not None else evaluation_sim_config()
+    if not (hasattr(driver, "act") and not isinstance(driver, type)):
+        driver = driver(scene, cfg)  # type: ignore[operator,call-arg]
+    from gymnasium.vector import AutoresetMode
+
+    from cildrive.sim.vector_env import CILDriveVectorEnv
+
+    n = min(batch_size, runs)
+    env = CILDriveVectorEnv(num_envs=n, scene=scene, config=cfg,
+                            autoreset_mode=AutoresetMode.DISABLED)
+    try:
+        loop = _Loop(env, driver, runs, seed, purpose_config or PurposeConfig(), noise_config,
+                     on_step, on_episode_end, progress)
+        return loop.run()
+    finally:
+        env.close()
+
+
+class _Purposes:
+    """The env's purpose provider: plans each slot's route and runs its selector."""
+
+    def __init__(self, scene: Scene, config: PurposeConfig, n: int):
+        self.planner = GlobalPlanner(scene)
+        self.config = config
+        self.selectors: list[PurposeSelector | None] = [None] * n
+        self.rngs: list[np.random.Generator | None] = [None] * n
+
+    def __call__(self, i: int, route: Any, pose: np.ndarray) -> DrivingPurpose:
+        sel = self.selectors[i]
+        if sel is None or sel.plan.route is not route:  # a reset drew a new route
+            sel = PurposeSelector(self.planner.plan(route), self.config, self.rngs[i])
+            self.selectors[i] = sel
+        return sel.update(pose)
+
+
+@dataclass
+class _Run:
+    """What the harness accumulates about one running episode."""
+
+    run_id: int
+    noise: SteeringNoise | None
+    poses: list[np.ndarray] = field(default_factory=list)
+    purposes: list[int] = field(default_factory=list)
+    speeds: list[float] = field(default_factory=list)
+    label_deg: list[float] = field(default_factory=list)
+    applied_deg: list[float] = field(default_factory=list)
+    lateral: list[float] = field(default_factory=list)
+    clearance_m: float = math.inf
+    edge_clearance_m: float = math.inf
+
+
+class _Loop:
+    def __init__(self, env: Any, driver: Driver, runs: int, seed: int,
+                 purpose_config: PurposeConfig, noise_config: NoiseConfig | None,
+                 on_step: StepCallback | None,
+                 on_episode_end: Callable[[int, EpisodeResult], None] | None,
+                 progress: bool):
+        self.env, self.batch = env, env.batch
+        self.driver, self.runs, self.seed = driver, runs, int(seed)
+        self.noise_config = noise_config
+        self.on_step, self.on_episode_end = on_step, on_episode_end
+        self.children = np.random.SeedSequence(self.seed).spawn(runs)
+        self.purposes = _Purposes(env.scene, purpose_config, env.num_envs)
+        self.batch.purpose_provider = self.purposes
+        self.slots: list[_Run | None] = [None] * env.num_envs
+        self.next_run = 0
+        self.results: dict[int, EpisodeResult] = {}
+        self.geometry = _Clearances(env.batch)
+        self.show_progress = progress and sys.stderr.isatty()
+
+    def run(self) -> list[EpisodeResult]:
+        from tqdm import tqdm
+
+        with tqdm(total=self.runs, desc=f"{self.env.scene.name}", unit="run",
+                  disable=not self.show_progress) as bar:
+            obs = self._launch(np.ones(self.env.num_envs, dtype=bool))
+            crashes = 0
+            while any(s is not None for s in self.slots):
+                obs, ended = self._step(obs)
+                for i in np.flatnonzero(ended):
+                    res = self._finish(int(i))
+                    crashes += res.outcome == "crash"
+                    bar.update(1)
+                    bar.set_postfix(crashes=crashes)
+                if ended.any() and self.next_run < self.runs:
+                    obs = self._launch(ended)
+        return [self.results[r] for r in range(self.runs)]
+
+    def _launch(self, free: np.ndarray) -> dict[str, np.ndarray]:
+        """Start the next runs in the free slots (those left idle when none remain)."""
+        n = self.env.num_envs
+        mask = np.zeros(n, dtype=bool)
+        seeds: list[Any] = [None] * n
+        started: list[tuple[int, Any, Any]] = []
+        for i in np.flatnonzero(free):
+            if self.next_run >= self.runs:
+                break
+            r = self.next_run
+            self.next_run += 1
+            env_ss, purpose_ss, driver_ss, noise_ss = self.children[r].spawn(4)
+            seeds[i] = env_ss
+            mask[i] = True
+            self.purposes.rngs[i] = np.random.default_rng(purpose_ss)
+            self.purposes.selectors[i] = None
+            noise = (SteeringNoise(self.noise_config, np.random.default_rng(noise_ss),
+                                   self.batch.config.control_dt_s)
+                     if self.noise_config is not None else None)
+            self.slots[i] = _Run(r, noise)
+            started.append((int(i), driver_ss, r))
+        obs, _ = self.env.reset(seed=seeds, options={"reset_mask": mask})
+        for i, driver_ss, _r in started:
+            sel = self.purposes.selectors[i]
+            assert sel is not None
+            self.driver.reset(i, sel.plan, np.random.default_rng(driver_ss))
+        return obs
+
+    def _step(self, obs: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        b, n = self.batch, self.env.num_envs
+        active = np.array([s is not None for s in self.slots]) & (b.outcome == Outcome.RUNNING)
+        actions = np.asarray(self.driver.act(obs, b), dtype=np.float64).reshape(n, -1)
+        if actions.shape[1] == 1:
+            actions = np.column_stack([actions, np.full(n, b.config.cruise_speed_mps)])
+        label = actions[:, :2].copy()
+        applied = label.copy()
+        speeds = b.vehicles.speed_mps.copy()
+        for i in np.flatnonzero(active):
+            run = self.slots[i]
+            if run is not None and run.noise is not None:
+                applied[i, 0] = float(np.clip(label[i, 0] + run.noise.step(float(speeds[i])),
+                                              -1.0, 1.0))
+        poses = b.vehicles.poses()
+        times = b.time_s.copy()
+        label_deg = np.degrees(b.commands(label)[0])
+        wheel_rad, target_mps = b.commands(applied)
+        applied_deg = np.degrees(wheel_rad)
+        purposes = np.asarray(obs["purpose"]).reshape(n)
+        next_obs, _, terminated, _, _ = self.env.step(applied)
+        idx = np.flatnonzero(active)
+        clear, edge = self.geometry.measure(idx)
+        for j, i in enumerate(idx):
+            run = self.slots[i]
+            assert run is not None
+            crashed = bool(terminated[i] and b.outcome[i] == Outcome.CRASH)
+            run.poses.append(poses[i])
+            run.purposes.append(int(purposes[i]))
+            run.speeds.append(float(speeds[i]))
+            run.label_deg.append(float(label_deg[i]))
+            run.applied_deg.append(float(applied_deg[i]))
+            run.lateral.append(float(b.lateral_m[i]))
+            run.clearance_m = min(run.clearance_m, float(clear[j]))
+            run.edge_clearance_m = min(run.edge_clearance_m, float(edge[j]))
+            if self.on_step is not None:
+                self.on_step(run.run_id, {
+                    "image": obs["image"][i],
+                    "purpose": int(purposes[i]),
+                    "speed_mps": float(speeds[i]),
+                    "pose": poses[i].copy(),
+                    "steer_label_wheel_deg": float(label_deg[i]),
+                    "steer_applied_wheel_deg": float(applied_deg[i]),
+                    "target_speed_mps": float(target_mps[i]),
+                    "crashed": crashed,
+                    "frame": len(run.poses) - 1,
+                    "time_s": float(times[i]),
+                })
+        ended = active & (b.outcome != Outcome.RUNNING)
+        return next_obs, ended
+
+    def _finish(self, i: int) -> EpisodeResult:
+        b = self.batch
+        run = self.slots[i]
+        assert run is not None
+        self.slots[i] = None
+        info = b.info(i)
+        traj = np.array(run.poses).reshape(-1, 3)
+        final = b.vehicles.poses()[i].copy()
+        path = np.vstack([traj[:, :2], final[None, :2]])
+        lateral = np.abs(np.array(run.lateral))
+        res = EpisodeResult(
+            run_id=run.run_id, seed=self.seed, scene=self.env.scene.name,
+            start=str(info["start"]), outcome=str(info["outcome"]),
+            crash=dict(info["crash"]) if info["crash"] is not None else None,
+            route_length_m=float(info["route_length_m"]),
+            # A success ends within the env's end tolerance (1 m) of the route's end.
+            route_completion=(1.0 if info["outcome"] == "success"
+                              else float(info["route_completion"])),
+            distance_m=float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
+            duration_s=float(info["time_s"]), steps=len(run.poses),
+            mean_abs_lateral_error_m=float(lateral.mean()) if lateral.size else 0.0,
+            max_abs_lateral_error_m=float(lateral.max()) if lateral.size else 0.0,
+            min_clearance_m=(run.clearance_m if self.geometry.has_obstacles else None),
+            min_edge_clearance_m=run.edge_clearance_m,
+            noisy=bool(run.noise is not None and run.noise.enabled),
+            noise_events=run.noise.events if run.noise is not None else 0,
+            trajectory=traj, final_pose=final,
+            purposes=np.array(run.purposes, dtype=np.int64),
+            speed_mps=np.array(run.speeds),
+            steer_label_wheel_deg=np.array(run.label_deg),
+            steer_applied_wheel_deg=np.array(run.applied_deg),
+        )
+        self.results[run.run_id] = res
+        if self.on_episode_end is not None:
+            self.on_episode_end(run.run_id, res)
+        return res
+
+
+class _Clearances:
+    """Distances from footprints to the nearest obstacle and to the drivable edge."""
+
+    def __init__(self, batch: DriveBatch):
+        self.batch = batch
+        obstacles = [o.footprint for o in batch.scene.obstacles]
+        self.has_obstacles = bool(obstacles)
+        self.obstacles = shapely.STRtree(obstacles) if obstacles else None
+        segments = []
+        for ring in shapely.get_parts(shapely.boundary(batch.scene.drivable)):
+            for part in shapely.get_parts(ring):
+                c = shapely.get_coordinates(part)
+                segments.append(np.stack([c[:-1], c[1:]], axis=1))
+        self.edges = shapely.STRtree(shapely.linestrings(np.concatenate(segments)))
+
+    def measure(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(obstacle clearance, edge clearance) [m] of vehicles ``idx`` as they stand."""
+        if idx.size == 0:
+            return np.zeros(0), np.zeros(0)
+        polys = shapely.polygons(self.batch.vehicles.footprints()[idx])
+        return self._nearest(self.obstacles, polys), self._nearest(self.edges, polys)
+
+    @staticmethod
+    def _nearest(tree: shapely.STRtree | None, polys: np.ndarray) -> np.ndarray:
+        out = np.full(polys.size, math.inf)
+        if tree is None:
+            return out
+        (which, _), dist = tree.query_nearest(polys, return_distance=True)
+        np.minimum.at(out, which, dist)
+        return out
