@@ -142,6 +142,31 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- evaluate
+EVAL_DRIVERS = ("expert",)  # the names of cildrive.evaluate.DRIVERS (kept here: lazy imports)
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from cildrive.evaluate import evaluate, format_summary
+
+    overrides = {key: value for key, value in (
+        ("route_length_m", args.route_length),
+        ("start_lateral_noise_m", args.start_lateral_noise),
+        ("start_yaw_noise_rad", args.start_yaw_noise)) if value is not None}
+    report, path = evaluate(args.scene, driver=args.driver, runs=args.runs, seed=args.seed,
+                            out_dir=args.out, batch_size=args.batch_size, render=args.render,
+                            force=args.force, sim_overrides=overrides,
+                            progress=not args.no_progress)
+    if args.json:
+        skip = ("per_run", "config", "scene_definition")
+        print(json.dumps({**{k: v for k, v in report.items() if k not in skip},
+                          "report": str(path)}))
+    else:
+        print(format_summary(report))
+        print(f"wrote {path}")
+    return 0
+
+
 # ------------------------------------------------------------------------------ parser
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
@@ -199,6 +224,27 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--height", type=int, default=120)
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=cmd_bench_sim)
+
+    q = sub.add_parser("evaluate", help="closed-loop runs of a driver; writes DIR/report.json")
+    q.add_argument("--driver", choices=EVAL_DRIVERS, default="expert", help="who drives")
+    q.add_argument("--scene", required=True, help="built-in name or scene YAML path")
+    q.add_argument("--runs", type=int, default=100, help="seeded episodes")
+    q.add_argument("--seed", type=int, default=0, help="root seed of all runs")
+    q.add_argument("--out", required=True, metavar="DIR", help="folder for report.json")
+    q.add_argument("--batch-size", type=int, default=16, help="vehicles driven together")
+    q.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
+                   help="render the camera (default: only for drivers that look at it, "
+                        "so not for the expert)")
+    q.add_argument("--route-length", type=float, default=None, metavar="M",
+                   help="route length [m] (default 150)")
+    q.add_argument("--start-lateral-noise", type=float, default=None, metavar="M",
+                   help="std of the start's sideways offset [m] (default 0.3)")
+    q.add_argument("--start-yaw-noise", type=float, default=None, metavar="RAD",
+                   help="std of the start's heading offset [rad] (default 0.05)")
+    q.add_argument("--force", action="store_true", help="overwrite an existing report.json")
+    q.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_evaluate)
     return p
 
 

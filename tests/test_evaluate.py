@@ -1,0 +1,92 @@
+"""Evaluation: the metrics of a set of runs, and ``cildrive evaluate`` end to end."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cildrive.cli import main
+from cildrive.evaluate import metrics
+from cildrive.rollout import EpisodeResult
+
+
+def result(run_id: int, outcome: str, *, crash: dict | None = None, completion: float = 1.0,
+           distance: float = 100.0, lateral: float = 0.1,
+           clearance: float | None = 1.0) -> EpisodeResult:
+    z = np.zeros(3)
+    return EpisodeResult(
+        run_id=run_id, seed=0, scene="s", start="start0", outcome=outcome, crash=crash,
+        route_length_m=100.0, route_completion=completion, distance_m=distance,
+        duration_s=30.0, steps=300, mean_abs_lateral_error_m=lateral,
+        max_abs_lateral_error_m=2 * lateral, min_clearance_m=clearance,
+        min_edge_clearance_m=0.5 + run_id, noisy=False, noise_events=0,
+        trajectory=np.zeros((300, 3)), final_pose=z, purposes=np.zeros(300, dtype=np.int64),
+        speed_mps=np.zeros(300), steer_label_wheel_deg=np.zeros(300),
+        steer_applied_wheel_deg=np.zeros(300))
+
+
+def test_metrics_count_and_average() -> None:
+    hit = {"kind": "obstacle", "obstacle_id": "p", "obstacle_kind": "pillar", "x": 1.0,
+           "y": 2.0, "time_s": 3.0}
+    edge = {"kind": "edge", "obstacle_id": None, "obstacle_kind": None, "x": 0.0, "y": 0.0,
+            "time_s": 1.0}
+    rs = [result(0, "success"), result(1, "success", clearance=0.3),
+          result(2, "crash", crash=hit, completion=0.5, distance=50.0, clearance=0.0),
+          result(3, "crash", crash=edge, completion=0.25, distance=25.0),
+          result(4, "timeout", completion=0.25, distance=25.0)]
+    m = metrics(rs)
+    assert (m["runs"], m["successes"], m["crashes"], m["timeouts"]) == (5, 2, 2, 1)
+    assert m["success_rate"] == 0.4 and m["crash_rate"] == 0.4 and m["timeout_rate"] == 0.2
+    assert m["crashes_by_kind"] == {"obstacle": 1, "edge": 1}
+    assert m["crashes_by_obstacle_kind"] == {"pillar": 1}
+    assert m["route_completion"] == pytest.approx(0.6)
+    assert m["distance_km"] == pytest.approx(0.3)
+    assert m["km_per_crash"] == pytest.approx(0.15)
+    assert m["min_clearance_m"] == 0.0 and m["min_edge_clearance_m"] == 0.5
+    assert metrics([result(0, "success", clearance=None)])["min_clearance_m"] is None
+
+
+def test_cli_evaluate_writes_a_report_and_refuses_to_overwrite(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "ev"
+    args = ["evaluate", "--driver", "expert", "--scene", "narrow_track", "--runs", "3",
+            "--seed", "2", "--out", str(out), "--batch-size", "2", "--route-length", "35",
+            "--no-progress"]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "3 runs" in printed and f"wrote {out / 'report.json'}" in printed
+    report = json.loads((out / "report.json").read_text())
+    for key in ("runs", "crashes", "crash_rate", "success_rate", "timeouts", "route_completion",
+                "mean_abs_lateral_error_m", "min_clearance_m", "per_run", "scene", "driver",
+                "code_version", "config", "seed"):
+        assert key in report, key
+    assert report["runs"] == 3 and len(report["per_run"]) == 3
+    assert report["scene"] == "narrow_track" and report["driver"] == "expert"
+    assert report["successes"] + report["crashes"] + report["timeouts"] == 3
+    assert report["config"]["sim"]["route_length_m"] == 35.0
+    assert report["config"]["sim"]["render"] is False  # the expert needs no camera
+    assert report["config"]["sim"]["start_lateral_noise_m"] == 0.3
+    assert report["code_version"]["cildrive"]
+    first = report["per_run"][0]
+    assert {"run_id", "seed", "outcome", "crash", "distance_m", "duration_s"} <= set(first)
+
+    before = (out / "report.json").read_bytes()
+    assert main(args) == 2  # exists: refused
+    assert "--force" in capsys.readouterr().err
+    assert (out / "report.json").read_bytes() == before
+    assert main([*args, "--force", "--json"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["runs"] == 3 and again["report"].endswith("report.json")
+    # Same seed, same runs: the per-run results repeat exactly.
+    assert json.loads((out / "report.json").read_text())["per_run"] == report["per_run"]
+
+
+def test_cli_evaluate_reports_bad_input_in_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["evaluate", "--scene", "no_such_scene", "--runs", "1",
+                 "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cildrive: error:") and len(err.splitlines()) == 1
+    assert not (tmp_path / "x").exists()
+    assert main(["evaluate", "--scene", "narrow_track", "--runs", "0",
+                 "--out", str(tmp_path / "y")]) == 2
