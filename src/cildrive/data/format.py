@@ -1,0 +1,275 @@
+"""The dataset format: field names, dtypes, units and the schema version, written once.
+
+The writer, the reader and ``docs/dataset.md`` all follow the tables here. A dataset is
+one HDF5 file (schema version :data:`SCHEMA_VERSION`):
+
+* ``frames/<field>``: one flat, extendible dataset per field of :data:`FRAME_FIELDS`,
+  every frame of every episode one after another (10 Hz);
+* ``episodes``: one compound row per finished episode (:data:`EPISODE_DTYPE`); a row
+  is written last, so it is the commit marker of its episode;
+* ``scenes/yaml_bytes`` and ``scenes/table``: every scene once, as UTF-8 YAML text, and
+  episodes refer to their scene by index;
+* root attributes: the metadata (configs, seeds, code version, command line) as JSON.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import json
+import math
+import os
+import subprocess
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cildrive.errors import DatasetError
+from cildrive.purposes import PURPOSE_ORDER
+
+FORMAT_NAME = "cildrive-dataset"
+SCHEMA_VERSION = 1
+FRAME_RATE_HZ = 10.0
+STEER_NORM_WHEEL_DEG = 540.0  # full lock at the steering wheel: normalised steering 1.0
+MAX_SPAWN_KEY = 4  # spawn-key entries kept per episode; unused entries are -1
+SCENE_NAME_BYTES = 128
+
+
+class Outcome(enum.IntEnum):
+    """How an episode ended."""
+
+    SUCCESS = 0  # the route was finished
+    CRASH = 1  # a collision with an obstacle or the drivable edge
+    TIMEOUT = 2  # neither, within the time limit
+
+
+OUTCOME_NAMES: tuple[str, ...] = tuple(o.name.lower() for o in Outcome)
+
+
+@dataclass(frozen=True)
+class Field:
+    """One per-frame field: its dataset name, dtype, shape of one frame, unit and meaning."""
+
+    name: str
+    dtype: str
+    unit: str
+    doc: str
+    shape: tuple[int, ...] = ()  # per frame; the image's is filled in from the file
+
+
+FRAME_FIELDS: tuple[Field, ...] = (
+    Field("image", "uint8", "RGB 0..255", "front camera, row 0 at the top", (-1, -1, 3)),
+    Field("steer_label_wheel_deg", "float32", "deg",
+          "the expert's clean steering command at the steering wheel, positive left"),
+    Field("steer_label_norm", "float32", "1",
+          "steer_label_wheel_deg / 540, in -1..1 (written by the writer)"),
+    Field("purpose", "int8", "enum", "driving purpose, index into attribute purpose_order"),
+    Field("speed_mps", "float32", "m/s", "vehicle speed"),
+    Field("pose_x_m", "float64", "m", "rear-axle position, x east"),
+    Field("pose_y_m", "float64", "m", "rear-axle position, y north"),
+    Field("pose_yaw_rad", "float64", "rad", "heading, counter-clockwise from east"),
+    Field("applied_steer_wheel_deg", "float32", "deg",
+          "steering-wheel command the vehicle executed (after noise injection)"),
+    Field("applied_target_speed_mps", "float32", "m/s", "target speed the vehicle executed"),
+    Field("crashed", "uint8", "0/1", "1 on the frame a collision was detected"),
+    Field("episode_index", "int32", "1", "row of this frame's episode in `episodes`"),
+    Field("frame_index", "int32", "1", "frame number within the episode, from 0"),
+    Field("time_s", "float64", "s", "time since the episode's start"),
+)
+FIELD_BY_NAME: dict[str, Field] = {f.name: f for f in FRAME_FIELDS}
+# what a caller hands the writer; the rest the writer derives
+DERIVED_FIELDS = ("steer_label_norm", "episode_index", "frame_index")
+INPUT_FIELDS = tuple(f.name for f in FRAME_FIELDS if f.name not in DERIVED_FIELDS)
+
+EPISODE_DTYPE = np.dtype([
+    ("start", "<i8"),  # global index of the episode's first frame
+    ("length", "<i4"),  # frames in the episode (>= 1)
+    ("run_id", "<i8"),  # the collector's run number; seeds derive from it
+    ("scene_index", "<i4"),  # row in scenes/table
+    ("outcome", "i1"),  # Outcome
+    ("noise", "u1"),  # 1 if noise injection was on for this episode
+    ("route_length_m", "<f8"),  # [m] length of the planned route
+    ("seed_entropy", "<u8"),  # numpy SeedSequence entropy of the episode
+    ("spawn_key", "<i8", (MAX_SPAWN_KEY,)),  # SeedSequence spawn key, padded with -1
+    ("row_crc32", "<u4"),  # CRC-32 of the row's other bytes: a torn row never counts
+])
+SCENE_DTYPE = np.dtype([
+    ("offset", "<i8"),  # [bytes] into scenes/yaml_bytes
+    ("length", "<i8"),  # [bytes]
+    ("name", f"S{SCENE_NAME_BYTES}"),  # the scene's name, UTF-8
+    ("sha256", "S64"),  # hex digest of the YAML bytes: a torn scene never counts
+])
+
+
+def row_crc32(row: np.void | np.ndarray) -> int:
+    """The checksum an episode row carries over its other fields."""
+    raw = np.asarray(row, EPISODE_DTYPE).tobytes()
+    return zlib.crc32(raw[: EPISODE_DTYPE.fields["row_crc32"][1]]) & 0xFFFFFFFF
+
+
+# ------------------------------------------------------------------------------ compression
+def compression_options(name: str) -> dict[str, Any]:
+    """h5py keyword arguments of the image compression ``name`` (see docs/dataset.md)."""
+    import hdf5plugin
+
+    choices: dict[str, Any] = {
+        "lz4": lambda: dict(hdf5plugin.LZ4()),
+        "zstd": lambda: dict(hdf5plugin.Zstd(clevel=1)),
+        "blosc-lz4": lambda: dict(hdf5plugin.Blosc(cname="lz4", clevel=5,
+                                                   shuffle=hdf5plugin.Blosc.NOSHUFFLE)),
+        "gzip": lambda: {"compression": "gzip", "compression_opts": 1},
+        "lzf": lambda: {"compression": "lzf"},
+        "none": lambda: {},
+    }
+    if name not in choices:
+        raise DatasetError(f"unknown compression {name!r}; one of {sorted(choices)}",
+                           key="compression")
+    return choices[name]()
+
+
+COMPRESSIONS = ("lz4", "zstd", "blosc-lz4", "gzip", "lzf", "none")
+DEFAULT_COMPRESSION = "lz4"
+SCALAR_COMPRESSION: dict[str, Any] = {"compression": "gzip", "compression_opts": 1,
+                                      "shuffle": True}
+SCALAR_CHUNK_ROWS = 1024
+
+
+# ------------------------------------------------------------------------------ episodes
+@dataclass(frozen=True, kw_only=True)
+class EpisodeData:
+    """One finished episode: its frames stacked as arrays, and its per-episode fields.
+
+    ``frames`` holds every name of :data:`INPUT_FIELDS`, each with the episode's frames on
+    axis 0 (the image (T, H, W, 3) uint8; the others (T,)). The writer derives
+    ``steer_label_norm``, ``episode_index`` and ``frame_index``.
+    """
+
+    run_id: int
+    scene_index: int
+    outcome: Outcome | str | int
+    route_length_m: float
+    noise: bool
+    seed_entropy: int
+    spawn_key: tuple[int, ...]
+    frames: Mapping[str, np.ndarray]
+
+    @property
+    def length(self) -> int:
+        return len(self.frames["image"]) if "image" in self.frames else 0
+
+
+def parse_outcome(value: Outcome | str | int) -> Outcome:
+    """An :class:`Outcome` from itself, its name or its value."""
+    try:
+        if isinstance(value, str):
+            return Outcome[value.upper()]
+        return Outcome(int(value))
+    except (KeyError, ValueError):
+        raise DatasetError(f"unknown outcome {value!r}; one of {list(OUTCOME_NAMES)}",
+                           key="outcome") from None
+
+
+class EpisodeBuffer:
+    """Collects one episode's frames step by step (e.g. from a rollout's ``on_step``)."""
+
+    def __init__(self) -> None:
+        self._cols: dict[str, list[Any]] = {name: [] for name in INPUT_FIELDS}
+
+    def __len__(self) -> int:
+        return len(self._cols["image"])
+
+    def add(self, **values: Any) -> None:
+        """Append one frame; every name of :data:`INPUT_FIELDS` is required."""
+        missing = set(INPUT_FIELDS) - set(values)
+        extra = set(values) - set(INPUT_FIELDS)
+        if missing or extra:
+            raise DatasetError(f"frame fields: missing {sorted(missing)}, unknown {sorted(extra)}",
+                               key="frames")
+        for name, v in values.items():
+            self._cols[name].append(np.array(v, copy=True) if name == "image" else v)
+
+    def finish(self, **episode: Any) -> EpisodeData:
+        """The episode with its frames stacked; the buffer is emptied."""
+        frames = {n: np.stack(v) if n == "image" else np.asarray(v, FIELD_BY_NAME[n].dtype)
+                  for n, v in self._cols.items()}
+        self._cols = {name: [] for name in INPUT_FIELDS}
+        return EpisodeData(frames=frames, **episode)
+
+
+# ------------------------------------------------------------------------------ metadata
+def to_jsonable(value: Any) -> Any:
+    """Plain JSON types from dataclasses, enums, tuples, paths and numpy values."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, enum.Enum):
+        return to_jsonable(value.value)
+    if isinstance(value, Mapping):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | set | frozenset):
+        items = sorted(value) if isinstance(value, set | frozenset) else value
+        return [to_jsonable(v) for v in items]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return to_jsonable(value.item())
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)  # JSON has no inf/nan; keep them readable
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    raise DatasetError(f"cannot store a {type(value).__name__} as JSON", key="metadata")
+
+
+def canonical_json(value: Any) -> str:
+    """Sorted, compact JSON: equal inputs give equal text."""
+    return json.dumps(to_jsonable(value), sort_keys=True, separators=(",", ":"))
+
+
+def first_difference(a: Any, b: Any, path: str = "") -> str | None:
+    """The key path of the first place two JSON values differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            sub = f"{path}.{k}" if path else str(k)
+            if k not in a or k not in b:
+                return f"{sub}: file has {a.get(k, '<missing>')!r}, request has " \
+                       f"{b.get(k, '<missing>')!r}"
+            found = first_difference(a[k], b[k], sub)
+            if found:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            found = first_difference(x, y, f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    return None if a == b else f"{path or '<root>'}: file has {a!r}, request has {b!r}"
+
+
+def code_version() -> dict[str, str | bool | None]:
+    """``cildrive.__version__`` and, where discoverable, the git commit of the source."""
+    from cildrive import __version__
+
+    out: dict[str, str | bool | None] = {"version": __version__, "git_commit": None,
+                                         "git_dirty": None}
+    try:
+        here = Path(__file__).resolve().parent
+        env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                             text=True, timeout=5, env=env)
+        if rev.returncode == 0:
+            out["git_commit"] = rev.stdout.strip()
+            st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                                cwd=here, capture_output=True, text=True, timeout=5, env=env)
+            out["git_dirty"] = bool(st.stdout.strip()) if st.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+PURPOSE_ORDER_JSON = json.dumps(list(PURPOSE_ORDER))

@@ -1,0 +1,704 @@
+"""Writing datasets, crash-safe: every finished episode survives a SIGKILL.
+
+The file is HDF5 in SWMR mode (single writer, multiple readers). HDF5 orders its
+metadata writes in that mode so that a reader opening the file at *any* moment sees a
+consistent file, and a process killed at any moment leaves the same state behind as the
+one such a reader would see. On top of that each episode is committed in three steps:
+its frames are appended to every ``frames/*`` dataset and flushed, then one row is
+appended to ``episodes`` and flushed. A reader counts only the rows whose checksum
+holds and ignores frames past the last one, so an episode is either wholly in the file
+or not at all. Measurements and the alternatives tried are in ``docs/dataset.md``.
+
+Modes: ``create`` refuses an existing path; ``force`` replaces it; ``resume`` continues
+it (after checking that the request matches the file). A new file is built under a
+temporary name and moved into place before the first episode, so the path only ever
+holds a whole old file or a valid new one.
+"""
+
+from __future__ import annotations
+
+import enum
+import hashlib
+import itertools
+import logging
+import os
+import sys
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import h5py
+import hdf5plugin  # noqa: F401  (registers the LZ4/Zstd/Blosc filters with HDF5)
+import numpy as np
+
+from cildrive.data.format import (
+    DEFAULT_COMPRESSION,
+    EPISODE_DTYPE,
+    FIELD_BY_NAME,
+    FORMAT_NAME,
+    FRAME_FIELDS,
+    FRAME_RATE_HZ,
+    INPUT_FIELDS,
+    MAX_SPAWN_KEY,
+    OUTCOME_NAMES,
+    SCALAR_CHUNK_ROWS,
+    SCALAR_COMPRESSION,
+    SCENE_DTYPE,
+    SCENE_NAME_BYTES,
+    SCHEMA_VERSION,
+    STEER_NORM_WHEEL_DEG,
+    EpisodeBuffer,
+    EpisodeData,
+    canonical_json,
+    code_version,
+    compression_options,
+    first_difference,
+    parse_outcome,
+    row_crc32,
+    to_jsonable,
+)
+from cildrive.data.reader import Dataset, lock_file
+from cildrive.errors import DatasetError
+from cildrive.purposes import PURPOSE_ORDER
+
+log = logging.getLogger(__name__)
+
+RESUME_KEYS = ("configs", "seeds")  # metadata that must match for --resume and merging
+NORM_TOLERANCE = 1e-6
+
+
+class WriteMode(enum.StrEnum):
+    CREATE = "create"  # the path must not exist
+    FORCE = "force"  # replace whatever is at the path (when the new file is in place)
+    RESUME = "resume"  # continue the file at the path (or create it if there is none)
+
+
+def _scene_yaml(scene: Any) -> tuple[str, str]:
+    """(name, YAML text) of a Scene, or of ``(name, text)`` already serialised."""
+    if isinstance(scene, tuple):
+        return scene
+    from cildrive.sim.scene_io import scene_to_yaml
+
+    return scene.name, scene_to_yaml(scene)
+
+
+def _tmp_path(path: Path, tag: str = "tmp") -> Path:
+    return path.with_name(f".{path.name}.{tag}-{os.getpid()}")
+
+
+def _move_no_clobber(tmp: Path, path: Path, reason: str) -> None:
+    """Rename ``tmp`` to ``path`` unless ``path`` exists (atomically where links work)."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        raise DatasetError(reason, file=str(path)) from None
+    except OSError:  # a file system without hard links: check, then rename
+        if path.exists():
+            raise DatasetError(reason, file=str(path)) from None
+        os.replace(tmp, path)
+        return
+    os.unlink(tmp)
+
+
+class DatasetWriter:
+    """Appends finished episodes to a dataset file; see the module docstring.
+
+    ``metadata`` is the caller's: at least ``configs`` (name -> dict) and ``seeds``;
+    anything JSON-able may be added (``command_line`` defaults to ``sys.argv``).
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        *,
+        metadata: Mapping[str, Any],
+        image_shape: Sequence[int] = (120, 360, 3),
+        mode: WriteMode | str = WriteMode.CREATE,
+        scenes: Iterable[Any] = (),
+        compression: str = DEFAULT_COMPRESSION,
+        durable: bool = False,
+    ):
+        self.path = Path(path)
+        self.mode = WriteMode(mode)
+        self.image_shape = tuple(int(v) for v in image_shape)
+        if len(self.image_shape) != 3 or self.image_shape[2] != 3 or min(self.image_shape) < 1:
+            raise DatasetError(f"image_shape must be (H, W, 3), got {self.image_shape}",
+                               file=str(self.path), key="image_shape")
+        meta = to_jsonable(dict(metadata))
+        meta.setdefault("command_line", " ".join(sys.argv))
+        self.metadata: dict[str, Any] = meta
+        self.durable = durable
+        self._f: h5py.File | None = None
+        self._fd: int | None = None
+        if not self.path.parent.is_dir():
+            raise DatasetError(f"the folder {self.path.parent} does not exist", file=str(path))
+        exists = self.path.exists() or self.path.is_symlink()
+        if self.mode is WriteMode.CREATE and exists:
+            raise DatasetError("exists; pass --force to replace it or --resume to continue it",
+                               file=str(self.path))
+        old_lock = lock_file(self.path) if exists and self.path.is_file() else None
+        try:
+            if self.mode is WriteMode.RESUME and exists:
+                self._resume(list(scenes), compression)
+            else:
+                self._create(compression, list(scenes), replace=exists)
+            self._fd = lock_file(self.path)  # held until close(): one writer per file
+        except BaseException:
+            self.close()
+            raise
+        finally:
+            if old_lock is not None:
+                os.close(old_lock)
+
+    # ------------------------------------------------------------------ creating
+    def _create(self, compression: str, scenes: list[Any], *, replace: bool,
+                file_attrs: Mapping[str, Any] | None = None,
+                fill: Any = None) -> None:
+        """Build the file under a temporary name, start SWMR, move it into place."""
+        tmp = _tmp_path(self.path)
+        image_opts = compression_options(compression)
+        f = h5py.File(tmp, "w", libver="latest")
+        try:
+            attrs = dict(file_attrs) if file_attrs else {
+                "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                "code_version": code_version(), "command_line": self.metadata["command_line"],
+                "history": [],
+            }
+            attrs.update({
+                "image_shape": list(self.image_shape), "purpose_order": list(PURPOSE_ORDER),
+                "outcome_names": list(OUTCOME_NAMES), "frame_rate_hz": FRAME_RATE_HZ,
+                "steer_norm_wheel_deg": STEER_NORM_WHEEL_DEG, "compression": compression,
+            })
+            f.attrs["format"] = FORMAT_NAME
+            f.attrs["schema_version"] = SCHEMA_VERSION
+            f.attrs["metadata_json"] = canonical_json(self.metadata)
+            f.attrs["file_json"] = canonical_json(attrs)
+            self.file_attrs = attrs
+            g = f.create_group("frames")
+            for fld in FRAME_FIELDS:
+                shape = self.image_shape if fld.name == "image" else fld.shape
+                chunks = (1, *shape) if fld.name == "image" else (SCALAR_CHUNK_ROWS,)
+                opts = image_opts if fld.name == "image" else SCALAR_COMPRESSION
+                ds = g.create_dataset(fld.name, shape=(0, *shape), maxshape=(None, *shape),
+                                      dtype=fld.dtype, chunks=chunks, **opts)
+                ds.attrs["unit"], ds.attrs["doc"] = fld.unit, fld.doc
+            f.create_dataset("episodes", shape=(0,), maxshape=(None,), dtype=EPISODE_DTYPE,
+                             chunks=(256,))
+            s = f.create_group("scenes")
+            s.create_dataset("table", shape=(0,), maxshape=(None,), dtype=SCENE_DTYPE,
+                             chunks=(64,))
+            s.create_dataset("yaml_bytes", shape=(0,), maxshape=(None,), dtype="u1",
+                             chunks=(1 << 16,), **SCALAR_COMPRESSION)
+            self._f = f
+            self._reset_counters()
+            if fill is not None:
+                fill(self)  # resume: copy the committed part before readers may look
+            for sc in scenes:
+                self.add_scene(sc)
+            f.swmr_mode = True
+            f.flush()
+            if replace:
+                try:
+                    os.replace(tmp, self.path)
+                except OSError as exc:
+                    raise DatasetError(f"cannot replace it: {exc.strerror}",
+                                       file=str(self.path)) from None
+            else:
+                _move_no_clobber(tmp, self.path, "exists; pass --force to replace it or "
+                                 "--resume to continue it")
+        except BaseException:
+            f.close()
+            self._f = None
+            tmp.unlink(missing_ok=True)
+            raise
+
+    def _reset_counters(self) -> None:
+        f = self._f
+        assert f is not None
+        self._ds = {fld.name: f[f"frames/{fld.name}"] for fld in FRAME_FIELDS}
+        self._episodes = f["episodes"]
+        self._scene_table = f["scenes/table"]
+        self._scene_bytes = f["scenes/yaml_bytes"]
+        self.num_episodes = self._episodes.shape[0]
+        self.num_frames = self._ds["image"].shape[0]
+        rows = self._episodes[()]
+        self._runs = {int(r) for r in rows["run_id"]}
+        table = self._scene_table[()]
+        self._scene_index = {bytes(r["sha256"]).decode(): i for i, r in enumerate(table)}
+        self._scene_names = [bytes(r["name"]).decode() for r in table]
+        self._scene_size = self._scene_bytes.shape[0]
+
+    # ------------------------------------------------------------------ resuming
+    def _resume(self, scenes: list[Any], compression: str) -> None:
+        file = str(self.path)
+        with Dataset(self.path, lock_held=True) as old:
+            if old.image_shape != self.image_shape:
+                raise DatasetError(f"cannot resume: the file's images are {old.image_shape}, "
+                                   f"the request's {self.image_shape}", file=file,
+                                   key="image_shape")
+            for key in RESUME_KEYS:
+                diff = first_difference(old.metadata.get(key), self.metadata.get(key), key)
+                if diff:
+                    raise DatasetError(f"cannot resume, the request differs: {diff}", file=file,
+                                       key=key)
+            for i, sc in enumerate(scenes):
+                name, text = _scene_yaml(sc)
+                sha = hashlib.sha256(text.encode()).hexdigest()
+                if i < old.num_scenes and old.scene_sha256(i) != sha:
+                    raise DatasetError(f"cannot resume: scene {i} is {old.scene_names[i]!r} in "
+                                       f"the file but {name!r} (or a different version of it) "
+                                       f"in the request", file=file, key=f"scenes[{i}]")
+            if old.attrs.get("compression") != compression:
+                log.info("%s: resuming with the file's compression %r", file,
+                         old.attrs.get("compression"))
+            compression = old.attrs["compression"]
+            attrs = dict(old.attrs)
+            attrs["history"] = [*attrs.get("history", []), {
+                "resumed_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                "command_line": self.metadata["command_line"], "code_version": code_version(),
+                "episodes_kept": old.num_episodes, "was_clean": old.clean,
+            }]
+            self.metadata = {**old.metadata,
+                             **{k: self.metadata[k] for k in RESUME_KEYS if k in self.metadata}}
+            self.metadata["command_line"] = old.metadata.get("command_line")
+            # Never reopen the file for writing: HDF5 refuses that for a killed SWMR
+            # writer's file (its consistency flags are set), and between opening and
+            # SWMR mode nothing orders HDF5's writes. Copy the committed part into a new
+            # file (compressed chunks as they are), which replaces the old one atomically.
+            log.info("%s: resuming: copying its %d committed episodes into a new file",
+                     file, old.num_episodes)
+            self._create(compression, scenes, replace=True, file_attrs=attrs,
+                         fill=lambda w: w._copy_from(old, range(old.num_episodes),
+                                                     scenes_first=True))
+
+    def completed_runs(self) -> frozenset[int]:
+        """Run ids already in the file: a resumed collection skips these."""
+        return frozenset(self._runs)
+
+    # ------------------------------------------------------------------ scenes
+    def add_scene(self, scene: Any) -> int:
+        """Store a scene once (a Scene, or ``(name, yaml_text)``); returns its index."""
+        f = self._open_file()
+        name, text = _scene_yaml(scene)
+        raw = text.encode("utf-8")
+        sha = hashlib.sha256(raw).hexdigest()
+        if sha in self._scene_index:
+            return self._scene_index[sha]
+        if len(name.encode()) > SCENE_NAME_BYTES:
+            raise DatasetError(f"scene name longer than {SCENE_NAME_BYTES} bytes: {name[:40]}...",
+                               file=str(self.path), key="scenes")
+        off, i = self._scene_size, len(self._scene_names)
+        self._scene_bytes.resize(off + len(raw), axis=0)
+        self._scene_bytes[off:] = np.frombuffer(raw, np.uint8)
+        self._scene_bytes.flush()
+        self._scene_table.resize(i + 1, axis=0)
+        self._scene_table[i] = np.array((off, len(raw), name.encode(), sha.encode()),
+                                        SCENE_DTYPE)
+        self._scene_table.flush()
+        del f
+        self._scene_size += len(raw)
+        self._scene_index[sha] = i
+        self._scene_names.append(name)
+        return i
+
+    @property
+    def scene_names(self) -> list[str]:
+        return list(self._scene_names)
+
+    # ------------------------------------------------------------------ episodes
+    def write_episode(self, episode: EpisodeData) -> int:
+        """Append one finished episode and commit it; returns its episode index."""
+        frames = self._checked_frames(episode)
+        return self._append(frames, episode)
+
+    def _checked_frames(self, ep: EpisodeData) -> dict[str, np.ndarray]:
+        file = str(self.path)
+        missing = set(INPUT_FIELDS) - set(ep.frames)
+        extra = set(ep.frames) - set(INPUT_FIELDS)
+        if missing or extra:
+            raise DatasetError(f"episode fields: missing {sorted(missing)}, unknown "
+                               f"{sorted(extra)}", file=file, key="frames")
+        n = ep.length
+        if n < 1:
+            raise DatasetError("an episode needs at least one frame", file=file, key="frames")
+        img = ep.frames["image"]
+        if not isinstance(img, np.ndarray) or img.dtype != np.uint8 \
+                or img.shape != (n, *self.image_shape):
+            raise DatasetError(f"image must be uint8 {(n, *self.image_shape)}, got "
+                               f"{getattr(img, 'dtype', type(img))} {np.shape(img)}",
+                               file=file, key="frames/image")
+        out = {"image": img}
+        for name in INPUT_FIELDS[1:]:
+            arr = np.asarray(ep.frames[name])
+            if arr.shape != (n,):
+                raise DatasetError(f"expected shape ({n},), got {arr.shape}", file=file,
+                                   key=f"frames/{name}")
+            if arr.dtype.kind == "f" and not np.isfinite(arr).all():
+                raise DatasetError("holds NaN or inf", file=file, key=f"frames/{name}")
+            out[name] = arr.astype(FIELD_BY_NAME[name].dtype)
+        if not np.isin(out["purpose"], np.arange(len(PURPOSE_ORDER))).all():
+            raise DatasetError(f"values outside 0..{len(PURPOSE_ORDER) - 1}", file=file,
+                               key="frames/purpose")
+        if not np.isin(out["crashed"], (0, 1)).all():
+            raise DatasetError("values other than 0 and 1", file=file, key="frames/crashed")
+        norm = out["steer_label_wheel_deg"].astype(np.float64) / STEER_NORM_WHEEL_DEG
+        if np.abs(norm).max() > 1.0 + NORM_TOLERANCE:
+            raise DatasetError(f"beyond +-{STEER_NORM_WHEEL_DEG:g} deg (max "
+                               f"{np.abs(out['steer_label_wheel_deg']).max():.2f})", file=file,
+                               key="frames/steer_label_wheel_deg")
+        out["steer_label_norm"] = np.clip(norm, -1.0, 1.0).astype(np.float32)
+        return out
+
+    def _row(self, ep: EpisodeData, start: int, length: int, scene_index: int) -> np.ndarray:
+        file = str(self.path)
+        if not 0 <= scene_index < len(self._scene_names):
+            raise DatasetError(f"scene_index {scene_index} is not a stored scene (add it with "
+                               f"add_scene first)", file=file, key="scene_index")
+        if int(ep.run_id) in self._runs:
+            raise DatasetError(f"run {ep.run_id} is already in the file", file=file,
+                               key="run_id")
+        key = [int(k) for k in ep.spawn_key]
+        if len(key) > MAX_SPAWN_KEY or min(key, default=0) < 0:
+            raise DatasetError(f"at most {MAX_SPAWN_KEY} non-negative entries, got {key}",
+                               file=file, key="spawn_key")
+        if not 0 <= int(ep.seed_entropy) < 2**64:
+            raise DatasetError("must fit in 64 bits unsigned", file=file, key="seed_entropy")
+        row = np.zeros((), EPISODE_DTYPE)
+        row["start"], row["length"], row["run_id"] = start, length, int(ep.run_id)
+        row["scene_index"], row["outcome"] = scene_index, parse_outcome(ep.outcome)
+        row["noise"], row["route_length_m"] = bool(ep.noise), float(ep.route_length_m)
+        row["seed_entropy"] = int(ep.seed_entropy)
+        row["spawn_key"] = key + [-1] * (MAX_SPAWN_KEY - len(key))
+        row["row_crc32"] = row_crc32(row)
+        return row
+
+    def _append(self, frames: Mapping[str, np.ndarray], ep: EpisodeData,
+                raw_images: Sequence[tuple[int, bytes]] | None = None) -> int:
+        self._open_file()
+        n0, e = self.num_frames, self.num_episodes
+        length = len(frames["steer_label_wheel_deg"])
+        row = self._row(ep, n0, length, int(ep.scene_index))
+        cols = dict(frames)
+        cols["episode_index"] = np.full(length, e, np.int32)
+        cols["frame_index"] = np.arange(length, dtype=np.int32)
+        try:
+            for name, ds in self._ds.items():
+                ds.resize(n0 + length, axis=0)
+                if name == "image" and raw_images is not None:
+                    for k, (mask, data) in enumerate(raw_images):
+                        ds.id.write_direct_chunk((n0 + k, 0, 0, 0), data, mask)
+                else:
+                    ds[n0:] = cols[name]
+            for ds in self._ds.values():
+                ds.flush()
+            self._sync()
+            self._episodes.resize(e + 1, axis=0)  # the commit: one row, written last
+            self._episodes[e] = row
+            self._episodes.flush()
+            self._sync()
+        except BaseException:
+            self._rollback(n0, e)
+            raise
+        self.num_frames, self.num_episodes = n0 + length, e + 1
+        self._runs.add(int(ep.run_id))
+        return e
+
+    def _rollback(self, frames: int, episodes: int) -> None:
+        try:
+            for ds in self._ds.values():
+                ds.resize(frames, axis=0)
+            self._episodes.resize(episodes, axis=0)
+        except Exception:  # the reader ignores the tail anyway
+            log.warning("%s: could not drop a partly written episode", self.path)
+
+    def _sync(self) -> None:
+        if self.durable and self._fd is not None:  # survive power loss, not only a kill
+            os.fsync(self._fd)
+
+    # ------------------------------------------------------------------ copying
+    def _copy_from(self, src: Dataset, episodes: Iterable[int], *,
+                   scenes_first: bool = False) -> None:
+        """Append episodes of another dataset, copying compressed image chunks as they are."""
+        if scenes_first:
+            for i in range(src.num_scenes):
+                self.add_scene((src.scene_names[i], src.scene_yaml(i)))
+        scene_map: dict[int, int] = {}
+        raw = self._same_image_pipeline(src)
+        for e in episodes:
+            row = src.episode(e)
+            si = row["scene_index"]
+            if si not in scene_map:
+                scene_map[si] = self.add_scene((src.scene_names[si], src.scene_yaml(si)))
+            frames = src.frames(e, [n for n in INPUT_FIELDS if n != "image"] if raw else None)
+            chunks = None
+            if raw:
+                dsid = src._file["frames/image"].id
+                chunks = [dsid.read_direct_chunk((i, 0, 0, 0))
+                          for i in range(row["start"], row["start"] + row["length"])]
+            frames["crashed"] = frames["crashed"].astype(np.uint8)
+            frames["steer_label_norm"] = src.frames(e, ["steer_label_norm"])["steer_label_norm"]
+            ep = EpisodeData(run_id=row["run_id"], scene_index=scene_map[si],
+                             outcome=row["outcome"], route_length_m=row["route_length_m"],
+                             noise=row["noise"], seed_entropy=row["seed_entropy"],
+                             spawn_key=row["spawn_key"], frames=frames)
+            self._append(frames, ep, raw_images=chunks)
+
+    def _same_image_pipeline(self, src: Dataset) -> bool:
+        a, b = src._file["frames/image"], self._ds["image"]
+        return a.chunks == b.chunks and a.chunks[0] == 1 and \
+            a.id.get_create_plist().get_nfilters() == b.id.get_create_plist().get_nfilters() \
+            and src.attrs.get("compression") == self.file_attrs.get("compression")
+
+    # ------------------------------------------------------------------ closing
+    def _open_file(self) -> h5py.File:
+        if self._f is None:
+            raise DatasetError("the writer is closed", file=str(self.path))
+        return self._f
+
+    def close(self) -> None:
+        if self._f is not None:
+            self._f.close()
+            self._f = None
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def __enter__(self) -> DatasetWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class RolloutRecorder:
+    """Records the closed-loop harness's runs: pass ``on_step`` and ``on_episode_end``.
+
+    ``run_episodes(..., on_step=rec.on_step, on_episode_end=rec.on_episode_end)`` hands
+    it each step of each run; a run's frames are buffered until it ends, then written.
+    Runs end out of order in a batch, so finished runs wait until every lower run id of
+    ``run_ids`` is written: the file is then in run order whatever the batch size, and
+    merged worker shards equal a single worker's file. ``close()`` writes what waits.
+    """
+
+    PENDING_WARN = 64  # finished runs waiting for a slower one before we say so
+
+    def __init__(self, writer: DatasetWriter, *, scene_index: int, run_ids: Iterable[int]):
+        self.writer, self.scene_index = writer, scene_index
+        self._order = sorted(set(run_ids))
+        self._next = 0
+        self._buffers: dict[int, EpisodeBuffer] = {}
+        self._pending: dict[int, EpisodeData] = {}
+
+    def on_step(self, run_id: int, step: Mapping[str, Any]) -> None:
+        pose = step["pose"]
+        self._buffers.setdefault(run_id, EpisodeBuffer()).add(
+            image=step["image"], steer_label_wheel_deg=step["steer_label_wheel_deg"],
+            purpose=step["purpose"], speed_mps=step["speed_mps"], pose_x_m=pose[0],
+            pose_y_m=pose[1], pose_yaw_rad=pose[2],
+            applied_steer_wheel_deg=step["steer_applied_wheel_deg"],
+            applied_target_speed_mps=step["target_speed_mps"], crashed=step["crashed"],
+            time_s=step["time_s"])
+
+    def on_episode_end(self, run_id: int, result: Any) -> None:
+        """``result``: the harness's EpisodeResult (outcome, route_length_m, noisy, seed)."""
+        buf = self._buffers.pop(run_id)
+        self._pending[run_id] = buf.finish(
+            run_id=run_id, scene_index=self.scene_index, outcome=result.outcome,
+            route_length_m=result.route_length_m, noise=result.noisy,
+            seed_entropy=result.seed, spawn_key=(run_id,))
+        self._drain()
+        if len(self._pending) > self.PENDING_WARN:
+            log.warning("%d finished runs wait for run %s", len(self._pending),
+                        self._order[self._next])
+
+    def _drain(self, everything: bool = False) -> None:
+        while self._next < len(self._order):
+            r = self._order[self._next]
+            if r not in self._pending:
+                if not everything:
+                    return
+            else:
+                self.writer.write_episode(self._pending.pop(r))
+            self._next += 1
+
+    def close(self) -> None:
+        """Write the finished runs still waiting (in run order)."""
+        self._drain(everything=True)
+        for r in sorted(self._pending):  # runs that were not in run_ids
+            self.writer.write_episode(self._pending.pop(r))
+
+
+def merge_shards(shards: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *,
+                 force: bool = False) -> Path:
+    """Merge worker shard files into one dataset, episodes in run-id order.
+
+    The result holds the same arrays as one worker writing every run in order would
+    (the scenes every shard was given up front keep their indices; others follow in the
+    order their first run needs them). It is written under a temporary name and moved
+    into place when complete.
+    """
+    out = Path(out)
+    if (out.exists() or out.is_symlink()) and not force:
+        raise DatasetError("exists; pass --force to replace it", file=str(out))
+    if not shards:
+        raise DatasetError("no shards to merge", file=str(out))
+    opened = [Dataset(p) for p in shards]
+    try:
+        first = opened[0]
+        for ds in opened[1:]:
+            if ds.image_shape != first.image_shape:
+                raise DatasetError(f"images {ds.image_shape} differ from {first.path}'s "
+                                   f"{first.image_shape}", file=str(ds.path), key="image_shape")
+            for key in RESUME_KEYS:
+                diff = first_difference(first.metadata.get(key), ds.metadata.get(key), key)
+                if diff:
+                    raise DatasetError(f"differs from {first.path}: {diff}", file=str(ds.path),
+                                       key=key)
+        order = sorted((int(r), s, e) for s, ds in enumerate(opened)
+                       for e, r in enumerate(ds.episodes["run_id"]))
+        for (r0, s0, _), (r1, s1, _) in itertools.pairwise(order):
+            if r0 == r1:
+                raise DatasetError(f"run {r0} is in both {opened[s0].path} and "
+                                   f"{opened[s1].path}", file=str(out), key="run_id")
+        common = _common_scene_prefix(opened)
+        tmp = _tmp_path(out, "merge")
+        meta = dict(first.metadata)
+        try:
+            with DatasetWriter(tmp, metadata=meta, image_shape=first.image_shape,
+                               mode=WriteMode.FORCE, compression=first.attrs["compression"],
+                               scenes=[(first.scene_names[i], first.scene_yaml(i))
+                                       for i in range(common)]) as w:
+                for _, s, e in order:
+                    w._copy_from(opened[s], [e])
+            if force:
+                os.replace(tmp, out)
+            else:
+                _move_no_clobber(tmp, out, "exists; pass --force to replace it")
+        finally:
+            tmp.unlink(missing_ok=True)
+    finally:
+        for ds in opened:
+            ds.close()
+    return out
+
+
+def _common_scene_prefix(datasets: Sequence[Dataset]) -> int:
+    n = min(ds.num_scenes for ds in datasets)
+    for i in range(n):
+        if len({ds.scene_sha256(i) for ds in datasets}) > 1:
+            return i
+    return n
+
+
+# ------------------------------------------------------------------------------ benchmark
+def synthetic_images(n: int, image_shape: Sequence[int] = (120, 360, 3),
+                     seed: int = 0) -> np.ndarray:
+    """Render-like frames: a sky gradient, a textured road in perspective, boxes, noise.
+
+    They compress about as well as the simulator's camera frames (LZ4 ratio 3.3 against
+    3.5 for rendered frames of both built-in scenes), unlike random noise, so that a
+    writer benchmark means something without a renderer.
+    """
+    h, w, _ = (int(v) for v in image_shape)
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    horizon = 0.42 * h
+    sky = np.stack([150 + 60 * yy / h, 180 + 40 * yy / h, 235 + 0 * yy], -1)
+    ground = np.stack([110 + 0 * yy, 112 + 0 * yy, 108 + 0 * yy], -1)
+    # blocky texture and sparse sensor noise: as many equal neighbouring pixels as a render
+    texture = np.kron(rng.normal(0, 6, (-(-h // 4), -(-w // 4), 1)),
+                      np.ones((4, 4, 1)))[:h, :w].astype(np.float32)
+    out = np.empty((n, h, w, 3), np.uint8)
+    for t in range(n):
+        depth = np.maximum(yy - horizon, 1.0) / (h - horizon)
+        centre = w / 2 + 0.25 * w * np.sin(0.05 * t) * (1 - depth)
+        road = np.abs(xx - centre) < (0.08 * w + 0.45 * w * depth)
+        img = np.where((yy < horizon)[..., None], sky, ground)
+        img = np.where((road & (yy >= horizon))[..., None], np.float32(70), img)
+        edge = np.abs(np.abs(xx - centre) - (0.08 * w + 0.45 * w * depth)) < 1.0 + 2 * depth
+        img = np.where((edge & (yy >= horizon))[..., None], np.float32(230), img)
+        for k in range(6):  # obstacles drifting past
+            cx = (w * (0.1 + 0.16 * k) + 3 * t * (1 + k % 3)) % (w + 40) - 20
+            cy, bw, bh = horizon + 4 + 3 * (k % 3), 14 + 4 * (k % 4), 8 + 3 * (k % 3)
+            box = (np.abs(xx - cx) < bw) & (yy > cy - bh) & (yy < cy + bh / 2)
+            colour = np.array([40 + 35 * k, 160 - 20 * k, 60 + 25 * (k % 3)], np.float32)
+            img = np.where(box[..., None], colour, img)
+        img = img + np.roll(texture, t, axis=1) * (yy >= horizon)[..., None]
+        img = img + (rng.random((h, w, 1)) < 0.1) * rng.normal(0, 2, (h, w, 1))
+        out[t] = np.clip(img, 0, 255).astype(np.uint8)
+    return out
+
+
+def synthetic_episode(run_id: int, length: int, image_shape: Sequence[int] = (120, 360, 3),
+                      *, scene_index: int = 0, seed: int = 0,
+                      images: np.ndarray | None = None) -> EpisodeData:
+    """A made-up episode whose every field is a seeded function of (seed, run_id)."""
+    rng = np.random.default_rng([seed, run_id])
+    if images is None:
+        images = synthetic_images(length, image_shape, seed=seed + run_id)
+    t = np.arange(length)
+    steer = np.clip(300 * np.sin(0.1 * t + run_id) + rng.normal(0, 20, length), -540, 540)
+    frames = {
+        "image": images[:length],
+        "steer_label_wheel_deg": steer,
+        "purpose": rng.integers(0, len(PURPOSE_ORDER), length),
+        "speed_mps": 4.0 + rng.random(length),
+        "pose_x_m": np.cumsum(rng.random(length)) + 1000.0 * run_id,
+        "pose_y_m": np.cumsum(rng.normal(0, 0.1, length)),
+        "pose_yaw_rad": rng.uniform(-np.pi, np.pi, length),
+        "applied_steer_wheel_deg": np.clip(steer + rng.normal(0, 30, length), -540, 540),
+        "applied_target_speed_mps": np.full(length, 15 / 3.6),
+        "crashed": (t == length - 1) & (run_id % 3 == 1),
+        "time_s": t / FRAME_RATE_HZ,
+    }
+    return EpisodeData(run_id=run_id, scene_index=scene_index,
+                       outcome=["success", "crash", "timeout"][run_id % 3],
+                       route_length_m=50.0 + run_id, noise=run_id % 2 == 1,
+                       seed_entropy=seed, spawn_key=(run_id,), frames=frames)
+
+
+def bench_writer(frames: int = 3000, image_shape: Sequence[int] = (120, 360, 3),
+                 episode_frames: int = 200, compression: str = DEFAULT_COMPRESSION,
+                 directory: str | os.PathLike[str] | None = None,
+                 repeats: int = 3, images: np.ndarray | None = None) -> dict[str, Any]:
+    """Frames per second and bytes per frame of the writer alone (best of ``repeats``).
+
+    The frames are made before the clock starts; the time covers building the file,
+    every ``write_episode`` (compression included) and closing it. ``images`` (N, H, W, 3)
+    uint8, e.g. rendered frames, replace the synthetic ones.
+    """
+    import tempfile
+
+    if images is None:
+        images = synthetic_images(min(frames, 500), image_shape)
+    image_shape = images.shape[1:]
+    lengths = [episode_frames] * (frames // episode_frames)
+    if frames % episode_frames:
+        lengths.append(frames % episode_frames)
+    eps = []
+    for r, n in enumerate(lengths):
+        reps = -(-n // len(images))
+        imgs = np.concatenate([np.roll(images, r, axis=0)] * reps)[:n]
+        eps.append(synthetic_episode(r, n, image_shape, images=imgs))
+    meta = {"configs": {}, "seeds": {}, "command_line": "bench_writer"}
+    times, size = [], 0
+    with tempfile.TemporaryDirectory(dir=directory) as tmp:
+        for k in range(repeats):
+            path = Path(tmp) / f"bench{k}.h5"
+            t0 = time.perf_counter()
+            with DatasetWriter(path, metadata=meta, image_shape=image_shape,
+                               compression=compression, scenes=[("bench", "name: bench\n")]) as w:
+                for ep in eps:
+                    w.write_episode(ep)
+            times.append(time.perf_counter() - t0)
+            size = path.stat().st_size
+            path.unlink()
+    raw = int(np.prod(image_shape))
+    return {
+        "benchmark": "writer", "compression": compression, "frames": frames,
+        "image_shape": list(image_shape), "episode_frames": episode_frames,
+        "frames_per_s": frames / min(times), "frames_per_s_runs": [frames / t for t in times],
+        "bytes_per_frame": size / frames, "compression_ratio": raw * frames / size,
+    }
