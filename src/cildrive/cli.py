@@ -126,6 +126,25 @@ def cmd_scene_camera(args: argparse.Namespace) -> int:
     return 0
 
 
+# ------------------------------------------------------------------------------ data
+def cmd_data_inspect(args: argparse.Namespace) -> int:
+    from cildrive.data.inspect import format_summary, inspect_dataset
+
+    montage = _out_path(args.montage, args.force) if args.montage else None
+    summary = inspect_dataset(args.dataset, montage, montage_frames=args.frames, seed=args.seed)
+    print(json.dumps(summary) if args.json else format_summary(summary))
+    return 0
+
+
+def cmd_data_video(args: argparse.Namespace) -> int:
+    from cildrive.data.video import make_video
+
+    out = _out_path(args.output, args.force)
+    make_video(args.dataset, args.episode, out, scale=args.scale)
+    print(f"wrote {out}")
+    return 0
+
+
 # ------------------------------------------------------------------------------ bench
 def cmd_bench_sim(args: argparse.Namespace) -> int:
     from cildrive.bench import bench_sim
@@ -213,6 +232,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="randomise lighting, colours and textures with this seed")
     q.set_defaults(func=cmd_scene_camera)
 
+    data = sub.add_parser("data", help="recorded datasets: inspect, video")
+    ds = data.add_subparsers(dest="data_command", metavar="SUBCOMMAND", required=True)
+    q = ds.add_parser("inspect", help="episodes, frames, purposes, steering histogram")
+    q.add_argument("dataset", help="an HDF5 dataset written by cildrive collect")
+    q.add_argument("--montage", default=None, metavar="PNG",
+                   help="also write a montage of frames with their labels")
+    q.add_argument("--frames", type=int, default=16, help="frames in the montage")
+    q.add_argument("--seed", type=int, default=0, help="which frames the montage draws")
+    q.add_argument("--force", action="store_true", help="overwrite an existing montage")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_data_inspect)
+    q = ds.add_parser("video", help="an episode as .mp4 or .gif with its labels drawn on")
+    q.add_argument("dataset", help="an HDF5 dataset written by cildrive collect")
+    q.add_argument("--episode", type=int, required=True, help="episode index (from 0)")
+    q.add_argument("-o", "--output", required=True, help="the .mp4 or .gif to write")
+    q.add_argument("--scale", type=int, default=2, help="image magnification")
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
+    q.set_defaults(func=cmd_data_video)
+
     bench = sub.add_parser("bench", help="benchmarks")
     bs = bench.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", required=True)
     q = bs.add_parser("sim", help="simulated and rendered camera frames per second")
@@ -251,7 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    for name in ("envs", "steps", "repeats", "width", "height", "dpi"):
+    for name in ("envs", "steps", "repeats", "width", "height", "dpi", "frames", "scale"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
             parser.error(f"--{name} must be at least 1, got {value}")
