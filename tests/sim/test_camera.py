@@ -278,6 +278,19 @@ def test_ground_image_has_road_markings_and_offroad():
     assert other.rgba.tobytes() != image.rgba.tobytes()
 
 
+def test_a_big_scene_gets_coarser_ground_texels(monkeypatch, caplog):
+    from cildrive.sim import meshes
+
+    monkeypatch.setattr(meshes, "MAX_GROUND_TEXELS", 200_000)
+    scene = make_scene()
+    image = ground_image(scene, texel_m=0.05, margin_m=5.0, seed=0)
+    assert image.rgba.shape[0] * image.rgba.shape[1] <= 200_000 and image.texel_m > 0.05
+    assert "texel grown" in caplog.text
+    xmin, ymin, xmax, ymax = scene.bounds  # still covers the scene and its margin
+    width_m, height_m = image.size_m
+    assert width_m >= xmax - xmin + 10.0 and height_m >= ymax - ymin + 10.0
+
+
 def test_obstacle_mesh_faces_point_outwards_and_culling():
     scene = make_scene(MIXED)
     mesh = obstacle_mesh(scene)

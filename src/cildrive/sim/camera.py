@@ -321,7 +321,9 @@ class Renderer:
     def _build(self) -> None:
         self._activate()
         self._lens()
-        ctx, cam, t = self.ctx, self.camera, self._per_pass
+        ctx, cam = self.ctx, self.camera
+        self._per_pass = min(self._per_pass, int(ctx.info["GL_MAX_ARRAY_TEXTURE_LAYERS"]))
+        t = self._per_pass
         layer_ext = next((e for e in LAYER_EXTENSIONS if e in ctx.extensions), None)
         if layer_ext is None:
             raise RendererError(
