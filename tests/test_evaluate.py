@@ -90,3 +90,19 @@ def test_cli_evaluate_reports_bad_input_in_one_line(tmp_path, capsys) -> None:  
     assert not (tmp_path / "x").exists()
     assert main(["evaluate", "--scene", "narrow_track", "--runs", "0",
                  "--out", str(tmp_path / "y")]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["narrow_track", "parking_lot"])
+def test_the_expert_is_good_on_the_built_in_scenes(scene: str) -> None:
+    """The issue's bar: at least 99 of 100 seeded runs (perturbed starts, random 150 m
+    routes) without a crash. Measured: 100 of 100 on both (docs/expert.md)."""
+    from cildrive.expert.driver import ExpertDriver
+    from cildrive.rollout import evaluation_sim_config, run_episodes
+
+    results = run_episodes(scene, lambda sc, cfg: ExpertDriver(sc, cfg.vehicle), runs=100,
+                           seed=0, sim_config=evaluation_sim_config(render=False),
+                           progress=False)
+    m = metrics(results)
+    assert m["crashes"] <= 1, [r.crash for r in results if r.crash]
+    assert m["timeouts"] == 0

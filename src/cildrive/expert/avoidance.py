@@ -228,8 +228,11 @@ class ObstacleMap:
                     best = (sign * need, scale)
             if best is not None:
                 return Zone(float(stations[k0]), float(stations[k1]), best[0], ids, best[1])
-        log.warning("no free way past %s at %.1f-%.1f m along the route",
-                    ", ".join(ids), stations[k0], stations[k1])
+        # Near the route's end the body reaches past it, straight on, where the route
+        # would have turned: a dead end there is no sign of trouble.
+        level = logging.INFO if stations[k1] + front > route.length_m else logging.WARNING
+        log.log(level, "no free way past %s at %.1f-%.1f m along the route",
+                ", ".join(ids), stations[k0], stations[k1])
         return Zone(float(stations[k0]), float(stations[k1]), 0.0, ids, 0.0)
 
 
