@@ -179,3 +179,20 @@ def test_bad_arguments_and_nothing_to_do() -> None:
     assert run_episodes(corridor(), Scripted("go"), runs=0, seed=0) == []
     with pytest.raises(ValueError):
         run_episodes(corridor(), Scripted("go"), runs=1, seed=0, batch_size=0)
+
+
+def test_a_subset_of_runs_equals_the_same_runs_of_a_full_evaluation() -> None:
+    from cildrive.rollout import evaluation_sim_config
+
+    cfg = evaluation_sim_config(render=False, route_length_m=30.0)
+
+    def make(scene, sim):  # type: ignore[no-untyped-def]
+        return ExpertDriver(scene, sim.vehicle)
+
+    full = run_episodes("narrow_track", make, runs=5, seed=4, sim_config=cfg, batch_size=2,
+                        progress=False)
+    part = run_episodes("narrow_track", make, runs=5, seed=4, sim_config=cfg, batch_size=3,
+                        progress=False, run_ids=[3, 1])
+    assert [r.run_id for r in part] == [1, 3]
+    for r in part:
+        assert np.array_equal(r.trajectory, full[r.run_id].trajectory)

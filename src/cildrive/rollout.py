@@ -24,7 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
@@ -138,6 +138,7 @@ def run_episodes(
     on_step: StepCallback | None = None,
     on_episode_end: Callable[[int, EpisodeResult], None] | None = None,
     progress: bool = True,
+    run_ids: Sequence[int] | None = None,
 ) -> list[EpisodeResult]:
     """Drive ``runs`` seeded episodes and return their results in run order.
 
@@ -148,11 +149,16 @@ def run_episodes(
     ``steer_label_wheel_deg`` (the driver's clean steering), ``steer_applied_wheel_deg``
     and ``target_speed_mps`` (what the car executed, after noise), ``crashed`` (this step
     ended in a crash), ``frame`` and ``time_s``. ``on_episode_end(run_id, result)`` is
-    called as each run ends.
+    called as each run ends. ``run_ids`` drives only those of the ``runs`` runs (each with
+    the same generators it would have in a full evaluation): for resuming and for
+    splitting a collection over worker processes.
     """
     if runs < 0 or batch_size < 1:
         raise ValueError(f"need runs >= 0 and batch_size >= 1, got {runs}, {batch_size}")
-    if runs == 0:
+    order = list(range(runs)) if run_ids is None else sorted({int(r) for r in run_ids})
+    if any(not 0 <= r < runs for r in order):
+        raise ValueError(f"run_ids must lie in [0, {runs}), got {order}")
+    if not order:
         return []
     scene = resolve_scene(scene)
     cfg = sim_config if sim_config is not None else evaluation_sim_config()
@@ -162,12 +168,12 @@ def run_episodes(
 
     from cildrive.sim.vector_env import CILDriveVectorEnv
 
-    n = min(batch_size, runs)
+    n = min(batch_size, len(order))
     env = CILDriveVectorEnv(num_envs=n, scene=scene, config=cfg,
                             autoreset_mode=AutoresetMode.DISABLED)
     try:
         loop = _Loop(env, driver, runs, seed, purpose_config or PurposeConfig(), noise_config,
-                     on_step, on_episode_end, progress)
+                     on_step, on_episode_end, progress, order)
         return loop.run()
     finally:
         env.close()
@@ -211,8 +217,9 @@ class _Loop:
                  purpose_config: PurposeConfig, noise_config: NoiseConfig | None,
                  on_step: StepCallback | None,
                  on_episode_end: Callable[[int, EpisodeResult], None] | None,
-                 progress: bool):
+                 progress: bool, order: list[int]):
         self.env, self.batch = env, env.batch
+        self.order = order
         self.driver, self.runs, self.seed = driver, runs, int(seed)
         self.noise_config = noise_config
         self.on_step, self.on_episode_end = on_step, on_episode_end
@@ -228,7 +235,7 @@ class _Loop:
     def run(self) -> list[EpisodeResult]:
         from tqdm import tqdm
 
-        with tqdm(total=self.runs, desc=f"{self.env.scene.name}", unit="run",
+        with tqdm(total=len(self.order), desc=f"{self.env.scene.name}", unit="run",
                   disable=not self.show_progress) as bar:
             obs = self._launch(np.ones(self.env.num_envs, dtype=bool))
             crashes = 0
@@ -239,9 +246,9 @@ class _Loop:
                     crashes += res.outcome == "crash"
                     bar.update(1)
                     bar.set_postfix(crashes=crashes)
-                if ended.any() and self.next_run < self.runs:
+                if ended.any() and self.next_run < len(self.order):
                     obs = self._launch(ended)
-        return [self.results[r] for r in range(self.runs)]
+        return [self.results[r] for r in self.order]
 
     def _launch(self, free: np.ndarray) -> dict[str, np.ndarray]:
         """Start the next runs in the free slots (those left idle when none remain)."""
@@ -250,9 +257,9 @@ class _Loop:
         seeds: list[Any] = [None] * n
         started: list[tuple[int, Any, Any]] = []
         for i in np.flatnonzero(free):
-            if self.next_run >= self.runs:
+            if self.next_run >= len(self.order):
                 break
-            r = self.next_run
+            r = self.order[self.next_run]
             self.next_run += 1
             env_ss, purpose_ss, driver_ss, noise_ss = self.children[r].spawn(4)
             seeds[i] = env_ss
