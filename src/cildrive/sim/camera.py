@@ -239,15 +239,25 @@ _GL_FUNCTIONS = {  # name: argument types (all return void but glCheckFramebuffe
 }
 
 
+def _gl_loader(ctx: moderngl.Context):
+    """name -> OpenGL function address: glcontext's own loader (any platform), else EGL's."""
+    glcontext = getattr(ctx.mglo, "_context", None)
+    if hasattr(glcontext, "load"):
+        return glcontext.load
+    proc = ctypes.CDLL("libEGL.so.1").eglGetProcAddress
+    proc.restype, proc.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    return lambda name: proc(name.encode())
+
+
 class _Layers:
     """A framebuffer of ``count`` colour and depth layers (2D array textures), made with
     raw OpenGL calls: moderngl has no depth texture arrays. Layer k is camera k's image."""
 
     def __init__(self, ctx: moderngl.Context, width: int, height: int, count: int) -> None:
-        loader = ctx.mglo._context  # glcontext's loader, whatever the platform
+        load = _gl_loader(ctx)
         self._fn = {}
         for name, args in _GL_FUNCTIONS.items():
-            address = loader.load(name)
+            address = load(name)
             if not address:
                 raise RendererError(f"the OpenGL driver lacks {name}")
             result = ctypes.c_uint if name == "glCheckFramebufferStatus" else None
