@@ -106,3 +106,43 @@ def bench_sim(
         "cpus": os.cpu_count(),
         "machine": platform.machine(),
     }
+
+
+def bench_collect(
+    scene: str = "parking_lot", episodes: int = 8, repeats: int = 3, workers: int = 1,
+    batch_size: int = 8, route_length_m: float = 60.0, seed: int = 0,
+) -> dict[str, Any]:
+    """Frames recorded to disk per second by ``cildrive collect`` (simulation, camera,
+    expert and the HDF5 writer together), and the file's bytes per frame; the median of
+    ``repeats`` collections into a temporary folder."""
+    import tempfile
+    from pathlib import Path
+
+    from cildrive.collect import CollectRequest, collect
+
+    rates, sizes, frames = [], [], 0
+    with tempfile.TemporaryDirectory(prefix="cildrive-bench-") as tmp:
+        for k in range(repeats):
+            out = Path(tmp) / f"run{k}.h5"
+            req = CollectRequest(scenes=(scene,), episodes=episodes, seed=seed, out=str(out),
+                                 workers=workers, batch_size=batch_size,
+                                 route_length_m=route_length_m, progress=False)
+            t0 = time.perf_counter()
+            summary = collect(req)
+            elapsed = time.perf_counter() - t0
+            frames = summary["frames"]
+            rates.append(frames / elapsed)
+            sizes.append(out.stat().st_size / max(frames, 1))
+    return {
+        "benchmark": "collect",
+        "scene": scene,
+        "episodes": episodes,
+        "frames": frames,
+        "workers": workers,
+        "batch_size": batch_size,
+        "repeats": repeats,
+        "frames_per_s": statistics.median(rates),
+        "frames_per_s_runs": rates,
+        "bytes_per_frame": statistics.median(sizes),
+        "cpus": os.cpu_count(),
+    }

@@ -161,6 +161,40 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_bench_collect(args: argparse.Namespace) -> int:
+    from cildrive.bench import bench_collect
+
+    result = bench_collect(scene=args.scene, episodes=args.episodes, repeats=args.repeats,
+                           workers=args.workers, batch_size=args.batch_size,
+                           route_length_m=args.route_length)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{result['frames_per_s']:.0f} frames/s recorded, "
+              f"{result['bytes_per_frame']:.0f} bytes/frame "
+              f"(median of {args.repeats} runs of {result['frames']} frames)")
+    return 0
+
+
+# ---------------------------------------------------------------------------- collect
+def cmd_collect(args: argparse.Namespace) -> int:
+    from cildrive.collect import CollectRequest, collect
+
+    if args.resume and args.force:
+        raise CildriveError("collect: --resume and --force exclude each other")
+    req = CollectRequest(
+        scenes=tuple(args.scene), episodes=args.episodes, seed=args.seed, out=args.out,
+        workers=args.workers, batch_size=args.batch_size,
+        mode="resume" if args.resume else ("force" if args.force else "create"),
+        noise=args.noise, route_length_m=args.route_length, width=args.width,
+        height=args.height, progress=not args.no_progress,
+    )
+    summary = collect(req)
+    print(f"wrote {summary['path']} ({summary['episodes']} episodes, {summary['frames']} "
+          f"frames; {summary['written_now']} episodes recorded now)")
+    return 0
+
+
 # --------------------------------------------------------------------------- evaluate
 EVAL_DRIVERS = ("expert",)  # the names of cildrive.evaluate.DRIVERS (kept here: lazy imports)
 
@@ -262,6 +296,33 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--height", type=int, default=120)
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=cmd_bench_sim)
+    q = bs.add_parser("collect", help="expert frames recorded to disk per second")
+    q.add_argument("--scene", default="parking_lot")
+    q.add_argument("--episodes", type=int, default=8, help="episodes per timed run")
+    q.add_argument("--route-length", type=float, default=60.0, metavar="M")
+    q.add_argument("--workers", type=int, default=1)
+    q.add_argument("--batch-size", type=int, default=8)
+    q.add_argument("--repeats", type=int, default=3, help="timed runs; the median is reported")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_bench_collect)
+
+    q = sub.add_parser("collect", help="record expert demonstrations to an HDF5 dataset")
+    q.add_argument("--scene", action="append", required=True,
+                   help="built-in name or scene YAML path; repeat for several scenes")
+    q.add_argument("--episodes", type=int, required=True, help="episodes per scene")
+    q.add_argument("--seed", type=int, required=True, help="root seed of all episodes")
+    q.add_argument("--out", required=True, help="the .h5 file to write")
+    q.add_argument("--workers", type=int, default=1, help="parallel driving processes")
+    q.add_argument("--batch-size", type=int, default=8, help="vehicles driven together")
+    q.add_argument("--noise", action="store_true",
+                   help="inject steering noise (labels stay the expert's clean steering)")
+    q.add_argument("--route-length", type=float, default=150.0, metavar="M")
+    q.add_argument("--width", type=int, default=360)
+    q.add_argument("--height", type=int, default=120)
+    q.add_argument("--resume", action="store_true", help="continue a partial file")
+    q.add_argument("--force", action="store_true", help="replace an existing file")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_collect)
 
     q = sub.add_parser("evaluate", help="closed-loop runs of a driver; writes DIR/report.json")
     q.add_argument("--driver", choices=EVAL_DRIVERS, default="expert", help="who drives")
@@ -289,7 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    for name in ("envs", "steps", "repeats", "width", "height", "dpi", "frames", "scale"):
+    for name in ("envs", "steps", "repeats", "width", "height", "dpi", "frames", "scale",
+                 "episodes", "workers", "batch_size", "runs"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
             parser.error(f"--{name} must be at least 1, got {value}")

@@ -1,0 +1,220 @@
+"""Recording expert demonstrations: ``cildrive collect``.
+
+The expert drives seeded episodes through the closed-loop harness
+(:func:`cildrive.rollout.run_episodes`) with the camera on; every control step (10 Hz)
+becomes a frame of the dataset (``docs/dataset.md``). Episodes of scene ``j`` get the
+global run ids ``j * episodes .. (j + 1) * episodes - 1``; run ``r`` of a scene draws from
+``SeedSequence(seed).spawn(episodes)[r]``, so the file depends on the seed and the
+request only: not on the batch size, nor on the number of workers.
+
+With ``workers > 1``, worker processes each drive a share of the runs and send finished
+episodes to this process, which alone writes the file, in run order. Whatever the number
+of workers, a collection killed at any moment leaves a file holding every episode
+written so far, and ``resume`` drives only the runs the file lacks.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import logging
+import multiprocessing as mp
+import queue as queue_mod
+import signal
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cildrive.errors import CildriveError
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class CollectRequest:
+    """What to record."""
+
+    scenes: tuple[str, ...]
+    episodes: int  # per scene
+    seed: int
+    out: str
+    workers: int = 1
+    batch_size: int = 8
+    mode: str = "create"  # create, resume or force
+    noise: bool = False  # steering-noise injection (off in the paper)
+    route_length_m: float = 150.0
+    width: int = 360
+    height: int = 120
+    progress: bool = True
+    sim_overrides: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.scenes:
+            raise CildriveError("collect: give at least one --scene")
+        if self.episodes < 1 or self.workers < 1 or self.batch_size < 1:
+            raise CildriveError("collect: --episodes, --workers and --batch-size must be >= 1")
+        if self.mode not in ("create", "resume", "force"):
+            raise CildriveError(f"collect: mode must be create, resume or force, got {self.mode}")
+
+
+def _configs(req: CollectRequest) -> dict[str, Any]:
+    from cildrive.expert.driver import ExpertConfig
+    from cildrive.expert.noise import NoiseConfig
+    from cildrive.expert.purpose import PurposeConfig
+    from cildrive.rollout import evaluation_sim_config
+    from cildrive.sim.camera import CameraConfig
+
+    sim = evaluation_sim_config(
+        route_length_m=req.route_length_m,
+        camera=CameraConfig(width=req.width, height=req.height), **req.sim_overrides,
+    )
+    return {"sim": sim, "expert": ExpertConfig(), "purpose": PurposeConfig(),
+            "noise": NoiseConfig() if req.noise else None}
+
+
+def _metadata(req: CollectRequest, configs: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "configs": {k: (asdict(v) if v is not None else None) for k, v in configs.items()},
+        "seeds": {"seed": req.seed, "episodes_per_scene": req.episodes,
+                  "scenes": list(req.scenes),
+                  "rule": "run r of scene j: SeedSequence(seed).spawn(episodes)[r]; "
+                          "global run id j * episodes + r"},
+    }
+
+
+class _QueueSink:
+    """Stands in for the writer in a worker: finished episodes go to the parent."""
+
+    def __init__(self, q: Any):
+        self.q = q
+
+    def write_episode(self, episode: Any) -> None:
+        self.q.put(episode)
+
+
+def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_ids: list[int],
+           sink: Any, progress: bool) -> None:
+    """Drive runs (scene-local ids) of one scene, handing finished episodes to ``sink``."""
+    from cildrive.data.writer import RolloutRecorder
+    from cildrive.expert.driver import ExpertDriver
+    from cildrive.rollout import run_episodes
+    from cildrive.sim.scene_io import load_scene
+
+    scene = load_scene(req.scenes[scene_index])
+    offset = scene_index * req.episodes
+    rec = RolloutRecorder(sink, scene_index=scene_index, run_ids=[offset + r for r in run_ids])
+    expert_cfg = configs["expert"]
+
+    def make(s, sim):  # type: ignore[no-untyped-def]
+        return ExpertDriver(s, sim.vehicle, expert_cfg)
+
+    run_episodes(
+        scene, make, runs=req.episodes, seed=req.seed, sim_config=configs["sim"],
+        purpose_config=configs["purpose"], noise_config=configs["noise"],
+        batch_size=req.batch_size, run_ids=run_ids, progress=progress,
+        on_step=lambda r, step: rec.on_step(offset + r, step),
+        on_episode_end=lambda r, res: rec.on_episode_end(offset + r, res),
+    )
+    rec.close()
+
+
+def _die_with_parent() -> None:
+    """Ask Linux to kill this worker when its parent dies (even by SIGKILL)."""
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except OSError:  # not Linux: workers then end when their queue breaks
+        pass
+
+
+def _worker(req: CollectRequest, configs: dict[str, Any], jobs: list[tuple[int, list[int]]],
+            q: Any) -> None:
+    _die_with_parent()
+    try:
+        for scene_index, run_ids in jobs:
+            _drive(req, configs, scene_index, run_ids, _QueueSink(q), progress=False)
+        q.put(None)
+    except BaseException as exc:  # report, so the parent never waits forever
+        q.put(("error", f"{type(exc).__name__}: {exc}"))
+        raise
+
+
+def collect(req: CollectRequest) -> dict[str, Any]:
+    """Record the dataset; returns a summary (path, episodes written, frames)."""
+    from cildrive.data.reader import Dataset
+    from cildrive.data.writer import DatasetWriter
+    from cildrive.sim.scene_io import load_scene
+
+    scenes = [load_scene(s) for s in req.scenes]  # fail early on a bad scene file
+    configs = _configs(req)
+    out = Path(req.out)
+    with DatasetWriter(out, metadata=_metadata(req, configs), mode=req.mode, scenes=scenes,
+                       image_shape=(req.height, req.width, 3)) as writer:
+        done = writer.completed_runs()
+        todo = {j: [r for r in range(req.episodes) if j * req.episodes + r not in done]
+                for j in range(len(scenes))}
+        total = sum(len(v) for v in todo.values())
+        if done:
+            print(f"resuming {out}: {len(done)} episodes there, {total} to go", file=sys.stderr)
+        if req.workers == 1 or total <= 1:
+            for j, run_ids in todo.items():
+                if run_ids:
+                    _drive(req, configs, j, run_ids, writer, req.progress)
+        else:
+            _collect_parallel(req, configs, todo, writer, total)
+    with Dataset(out) as ds:
+        return {"path": str(out), "episodes": int(ds.num_episodes), "frames": int(ds.num_frames),
+                "written_now": total}
+
+
+def _collect_parallel(req: CollectRequest, configs: dict[str, Any],
+                      todo: dict[int, list[int]], writer: Any, total: int) -> None:
+    from tqdm import tqdm
+
+    workers = min(req.workers, total)
+    jobs: list[list[tuple[int, list[int]]]] = [[] for _ in range(workers)]
+    order = [(j, r) for j, runs in todo.items() for r in runs]
+    for k, (j, r) in enumerate(order):  # deal runs out in turn, so every worker gets a share
+        w = jobs[k % workers]
+        if w and w[-1][0] == j:
+            w[-1][1].append(r)
+        else:
+            w.append((j, [r]))
+    ctx = mp.get_context("spawn")  # a fresh interpreter each: its own OpenGL context
+    q = ctx.Queue(maxsize=4 * workers)
+    procs = [ctx.Process(target=_worker, args=(req, configs, jobs[k], q), daemon=True)
+             for k in range(workers)]
+    for p in procs:
+        p.start()
+    wanted = [j * req.episodes + r for j, r in order]
+    pending: dict[int, Any] = {}
+    next_i, finished = 0, 0
+    try:
+        with tqdm(total=total, desc="collect", unit="episode",
+                  disable=not (req.progress and sys.stderr.isatty())) as bar:
+            while finished < workers:
+                try:
+                    item = q.get(timeout=5.0)
+                except queue_mod.Empty:
+                    if any(p.exitcode not in (None, 0) for p in procs):
+                        raise CildriveError(
+                            "collect: a worker died; run again with --resume") from None
+                    continue
+                if item is None:
+                    finished += 1
+                    continue
+                if isinstance(item, tuple):
+                    raise CildriveError(f"collect: a worker failed: {item[1]}")
+                pending[int(item.run_id)] = item
+                while next_i < len(wanted) and wanted[next_i] in pending:
+                    writer.write_episode(pending.pop(wanted[next_i]))
+                    next_i += 1
+                    bar.update(1)
+        if next_i != len(wanted):
+            raise CildriveError(f"collect: {len(wanted) - next_i} episodes never arrived; "
+                                "run again with --resume")
+    finally:
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+            p.join(timeout=10)
