@@ -388,8 +388,8 @@ def test_rollout_recorder_writes_runs_in_run_order_whatever_order_they_end(
     path = tmp_path / "rec.h5"
     with DatasetWriter(path, metadata=META, image_shape=SHAPE, scenes=[narrow_track()]) as w:
         rec = RolloutRecorder(w, scene_index=0, run_ids=range(4))
-        gens = {r: steps(r) for r in range(4)}
-        for r in (2, 0, 3, 1):  # interleaved steps, runs ending out of order
+        gens = {r: steps(r) for r in range(5)}
+        for r in (2, 0, 4, 3, 1):  # runs ending out of order; run 4 is not wanted
             for step in gens[r]:
                 rec.on_step(r, step)
             ep = _ep(r)

@@ -22,6 +22,8 @@ __all__ = [
     "EpisodeBuffer",
     "EpisodeData",
     "Outcome",
+    "RolloutRecorder",
+    "WriteMode",
     "merge_shards",
     "open_dataset",
 ]
@@ -32,7 +34,7 @@ def __getattr__(name: str):  # type: ignore[no-untyped-def]
         from cildrive.data import reader
 
         return getattr(reader, name)
-    if name in ("DatasetWriter", "merge_shards", "WriteMode"):
+    if name in ("DatasetWriter", "RolloutRecorder", "WriteMode", "merge_shards"):
         from cildrive.data import writer
 
         return getattr(writer, name)

@@ -174,13 +174,24 @@ def parse_outcome(value: Outcome | str | int) -> Outcome:
 
 
 class EpisodeBuffer:
-    """Collects one episode's frames step by step (e.g. from a rollout's ``on_step``)."""
+    """Collects one episode's frames step by step (e.g. from a rollout's ``on_step``).
+
+    Images are copied into blocks allocated ``BLOCK`` frames at a time: one copy per
+    frame into memory already mapped, instead of a fresh 130 kB array per frame.
+    """
+
+    BLOCK = 64  # frames per image block
 
     def __init__(self) -> None:
-        self._cols: dict[str, list[Any]] = {name: [] for name in INPUT_FIELDS}
+        self._clear()
+
+    def _clear(self) -> None:
+        self._cols: dict[str, list[Any]] = {n: [] for n in INPUT_FIELDS if n != "image"}
+        self._blocks: list[np.ndarray] = []
+        self._n = 0
 
     def __len__(self) -> int:
-        return len(self._cols["image"])
+        return self._n
 
     def add(self, **values: Any) -> None:
         """Append one frame; every name of :data:`INPUT_FIELDS` is required."""
@@ -189,14 +200,29 @@ class EpisodeBuffer:
         if missing or extra:
             raise DatasetError(f"frame fields: missing {sorted(missing)}, unknown {sorted(extra)}",
                                key="frames")
+        image = np.asarray(values.pop("image"))
+        k = self._n % self.BLOCK
+        if k == 0:
+            self._blocks.append(np.empty((self.BLOCK, *image.shape), image.dtype))
+        block = self._blocks[-1]
+        if image.shape != block.shape[1:] or image.dtype != block.dtype:
+            raise DatasetError(f"image {image.dtype} {image.shape} differs from the episode's "
+                               f"first, {block.dtype} {block.shape[1:]}", key="frames/image")
+        block[k] = image
         for name, v in values.items():
-            self._cols[name].append(np.array(v, copy=True) if name == "image" else v)
+            self._cols[name].append(v)
+        self._n += 1
 
     def finish(self, **episode: Any) -> EpisodeData:
         """The episode with its frames stacked; the buffer is emptied."""
-        frames = {n: np.stack(v) if n == "image" else np.asarray(v, FIELD_BY_NAME[n].dtype)
-                  for n, v in self._cols.items()}
-        self._cols = {name: [] for name in INPUT_FIELDS}
+        if len(self._blocks) == 1:
+            images = self._blocks[0][: self._n]
+        else:
+            images = np.concatenate(self._blocks)[: self._n] if self._blocks \
+                else np.zeros((0, 1, 1, 3), np.uint8)
+        frames = {"image": images, **{n: np.asarray(v, FIELD_BY_NAME[n].dtype)
+                                      for n, v in self._cols.items()}}
+        self._clear()
         return EpisodeData(frames=frames, **episode)
 
 

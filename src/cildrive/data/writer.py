@@ -479,7 +479,8 @@ class RolloutRecorder:
     it each step of each run; a run's frames are buffered until it ends, then written.
     Runs end out of order in a batch, so finished runs wait until every lower run id of
     ``run_ids`` is written: the file is then in run order whatever the batch size, and
-    merged worker shards equal a single worker's file. ``close()`` writes what waits.
+    merged worker shards equal a single worker's file. Runs not in ``run_ids`` (already
+    in a resumed file) are ignored. ``close()`` writes what still waits.
     """
 
     PENDING_WARN = 64  # finished runs waiting for a slower one before we say so
@@ -487,11 +488,14 @@ class RolloutRecorder:
     def __init__(self, writer: DatasetWriter, *, scene_index: int, run_ids: Iterable[int]):
         self.writer, self.scene_index = writer, scene_index
         self._order = sorted(set(run_ids))
+        self._wanted = frozenset(self._order)
         self._next = 0
         self._buffers: dict[int, EpisodeBuffer] = {}
         self._pending: dict[int, EpisodeData] = {}
 
     def on_step(self, run_id: int, step: Mapping[str, Any]) -> None:
+        if run_id not in self._wanted:
+            return
         pose = step["pose"]
         self._buffers.setdefault(run_id, EpisodeBuffer()).add(
             image=step["image"], steer_label_wheel_deg=step["steer_label_wheel_deg"],
@@ -503,6 +507,8 @@ class RolloutRecorder:
 
     def on_episode_end(self, run_id: int, result: Any) -> None:
         """``result``: the harness's EpisodeResult (outcome, route_length_m, noisy, seed)."""
+        if run_id not in self._wanted:
+            return
         buf = self._buffers.pop(run_id)
         self._pending[run_id] = buf.finish(
             run_id=run_id, scene_index=self.scene_index, outcome=result.outcome,
@@ -526,8 +532,6 @@ class RolloutRecorder:
     def close(self) -> None:
         """Write the finished runs still waiting (in run order)."""
         self._drain(everything=True)
-        for r in sorted(self._pending):  # runs that were not in run_ids
-            self.writer.write_episode(self._pending.pop(r))
 
 
 def merge_shards(shards: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *,
