@@ -15,7 +15,7 @@ import pytest
 from cildrive.errors import ConfigError, RendererError
 from cildrive.sim import camera as camera_mod
 from cildrive.sim.camera import Appearance, CameraConfig, Renderer, create_context
-from cildrive.sim.meshes import encode, ground_image, obstacle_mesh
+from cildrive.sim.meshes import draw_commands, encode, ground_image, obstacle_mesh
 from cildrive.sim.scene import (
     DEFAULT_COLOUR,
     Ground,
@@ -310,3 +310,15 @@ def test_obstacle_mesh_faces_point_outwards_and_culling():
     cone = int(np.flatnonzero(mesh.order == 2)[0])  # the cone at (30, -2)
     ahead, behind = np.array([[20.0, 0.0, 0.0]]), np.array([[35.0, 0.0, 0.0]])
     assert mesh.visible(ahead, **kwargs)[0, cone] and not mesh.visible(behind, **kwargs)[0, cone]
+
+
+def test_draw_commands_cover_exactly_the_visible_runs():
+    starts = np.array([0, 30, 60, 90, 1590, 1620])  # obstacle 3 is big (1500 indices)
+    visible = np.array([[True, True, False, True, False],
+                        [False, False, False, False, False],
+                        [False, True, False, False, True]])
+    cmds = draw_commands(starts, visible)
+    # camera 0: obstacles 0-1 and 3, merged across the small gap of obstacle 2;
+    # camera 2: 1 and 4 stay apart, as the big obstacle 3 lies between them.
+    assert cmds.tolist() == [[1590, 1, 0, 0, 0], [30, 1, 30, 0, 2], [30, 1, 1590, 0, 2]]
+    assert len(draw_commands(starts, np.zeros((2, 5), bool))) == 0
