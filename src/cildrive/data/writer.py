@@ -513,7 +513,9 @@ class RolloutRecorder:
         self._pending[run_id] = buf.finish(
             run_id=run_id, scene_index=self.scene_index, outcome=result.outcome,
             route_length_m=result.route_length_m, noise=result.noisy,
-            seed_entropy=result.seed, spawn_key=(run_id,))
+            # The spawn key is the harness's own run id: a collection over several scenes
+            # hands this recorder global ids (scene offset added) as ``run_id``.
+            seed_entropy=result.seed, spawn_key=(int(getattr(result, "run_id", run_id)),))
         self._drain()
         if len(self._pending) > self.PENDING_WARN:
             log.warning("%d finished runs wait for run %s", len(self._pending),
