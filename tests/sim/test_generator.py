@@ -112,3 +112,22 @@ def test_track_builder_closes_the_ring_exactly() -> None:
         build_track(TrackLayout(name="t", grid=RingGrid(
             xs=(0.0, 20.0, 40.0), ys=(0.0, 30.0), corner_radii_m=(r, r, r, r),
             ring_widths_m=(7.0,), bumps=(Bump(side=2, radius_m=20.0, angle_rad=0.8),))))
+
+
+@pytest.mark.parametrize("seed", [3, 4, 11])
+def test_no_intruding_obstacle_right_ahead_of_a_start(seed: int) -> None:
+
+    import shapely
+
+    from cildrive.sim.generator import START_CLEAR_AHEAD_M
+    from cildrive.sim.measure import car_footprint
+
+    scene = generate_scene("parking_lot", seed)
+    intruders = [o.footprint for o in scene.obstacles if o.footprint.intersects(scene.drivable)]
+    assert intruders
+    for s in scene.starts:
+        fp = car_footprint(s.pose)
+        ahead = shapely.affinity.translate(fp, START_CLEAR_AHEAD_M * math.cos(s.pose.yaw),
+                                           START_CLEAR_AHEAD_M * math.sin(s.pose.yaw))
+        lane = shapely.union_all([fp, ahead]).convex_hull
+        assert not any(lane.intersects(o) for o in intruders), s.id

@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 import shapely
+import shapely.affinity
 from shapely.geometry import LineString, Point, Polygon
 
 from cildrive.errors import SceneError
@@ -335,6 +336,9 @@ def edge_markings(
     return tuple(out)
 
 
+START_CLEAR_AHEAD_M = 10.0  # no intruding obstacle this far ahead of a start [m]
+
+
 def pick_starts(
     scene: Scene, count: int, *, min_width_m: float = 4.5, zone_gap_m: float = 4.0,
     obstacle_gap_m: float = 0.6, spacing_m: float = 10.0, step_m: float = 1.0,
@@ -353,9 +357,19 @@ def pick_starts(
     roads.sort(key=lambda r: -lengths[r.id])
     curv = {r.id: measure.curvature_samples(scene.centerlines[r.id]) for r in roads}
 
+    # Obstacles that reach into the drivable area must not stand in the first metres
+    # ahead of a start: a car starting from rest cannot swerve around them.
+    intruders = shapely.union_all(
+        [o.footprint for o in scene.obstacles if o.footprint.intersects(scene.drivable)]
+    ).buffer(obstacle_gap_m)
+
     def fits(pose: Pose2D) -> bool:
         fp = measure.car_footprint(pose)
+        ahead = shapely.affinity.translate(
+            fp, START_CLEAR_AHEAD_M * math.cos(pose.yaw), START_CLEAR_AHEAD_M * math.sin(pose.yaw))
+        lane = shapely.union_all([fp, ahead]).convex_hull
         return (inner.contains(fp) and not fp.intersects(blocked)
+                and (intruders.is_empty or not lane.intersects(intruders))
                 and (zones.is_empty or fp.distance(zones) >= zone_gap_m)
                 and all(math.dist((pose.x, pose.y), (o.pose.x, o.pose.y)) >= spacing_m
                         for o in starts))
