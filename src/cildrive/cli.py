@@ -354,7 +354,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                  "episodes", "workers", "batch_size", "runs"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
-            parser.error(f"--{name} must be at least 1, got {value}")
+            print(f"cildrive: error: --{name.replace('_', '-')} must be at least 1, got {value}",
+                  file=sys.stderr)
+            return EXIT_USAGE
     try:
         return int(args.func(args))
     except CildriveError as exc:
