@@ -20,7 +20,8 @@ import pytest
 
 from cildrive.data.format import INPUT_FIELDS
 from cildrive.data.reader import Dataset
-from cildrive.data.writer import DatasetWriter, synthetic_episode
+from cildrive.data.synthetic import synthetic_episode
+from cildrive.data.writer import DatasetWriter
 from cildrive.errors import DatasetError
 
 SHAPE = (32, 96, 3)
@@ -30,7 +31,8 @@ RUNS = 12
 CHILD = textwrap.dedent("""
     import os, signal, sys
     import h5py
-    from cildrive.data.writer import DatasetWriter, synthetic_episode
+    from cildrive.data.synthetic import synthetic_episode
+    from cildrive.data.writer import DatasetWriter
 
     path, kill_run, kill_at = sys.argv[1], int(sys.argv[2]), sys.argv[3]
     SHAPE, META, RUNS = (32, 96, 3), {META!r}, {RUNS}
@@ -228,7 +230,8 @@ def test_stale_flags_are_left_alone_while_a_writer_holds_the_file(tmp_path: Path
     path, script = tmp_path / "data.h5", tmp_path / "hold.py"
     script.write_text(textwrap.dedent(f"""
         import sys
-        from cildrive.data.writer import DatasetWriter, synthetic_episode
+        from cildrive.data.synthetic import synthetic_episode
+        from cildrive.data.writer import DatasetWriter
         with DatasetWriter({str(path)!r}, metadata={META!r}, image_shape={SHAPE!r},
                            scenes=[("s", "name: s\\n")]) as w:
             w.write_episode(synthetic_episode(0, 5, {SHAPE!r}))

@@ -11,8 +11,9 @@ from PIL import Image
 
 from cildrive.cli import main
 from cildrive.data.inspect import format_summary, inspect_dataset
+from cildrive.data.synthetic import synthetic_episode
 from cildrive.data.video import make_video
-from cildrive.data.writer import DatasetWriter, synthetic_episode
+from cildrive.data.writer import DatasetWriter
 from cildrive.errors import DatasetError
 from cildrive.purposes import PURPOSE_ORDER
 from cildrive.sim.builtin import narrow_track, parking_lot

@@ -19,13 +19,9 @@ from cildrive.data.format import (
     EpisodeData,
 )
 from cildrive.data.reader import Dataset, open_dataset
-from cildrive.data.writer import (
-    DatasetWriter,
-    bench_writer,
-    merge_shards,
-    synthetic_episode,
-    synthetic_images,
-)
+from cildrive.data.shards import merge_shards
+from cildrive.data.synthetic import bench_writer, synthetic_episode, synthetic_images
+from cildrive.data.writer import DatasetWriter
 from cildrive.errors import DatasetError
 from cildrive.purposes import PURPOSE_ORDER
 from cildrive.sim.builtin import narrow_track, parking_lot

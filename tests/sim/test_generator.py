@@ -10,13 +10,8 @@ import pytest
 
 from cildrive.errors import SceneError
 from cildrive.sim import measure
-from cildrive.sim.generator import (
-    Bump,
-    RingGrid,
-    TrackLayout,
-    build_track,
-    generate_scene,
-)
+from cildrive.sim.generator import generate_scene
+from cildrive.sim.layout import Bump, RingGrid, TrackLayout, build_track
 from cildrive.sim.scene import ObstacleKind
 from cildrive.sim.scene_io import dump_scene, load_scene, scene_to_dict
 
@@ -119,7 +114,7 @@ def test_no_intruding_obstacle_right_ahead_of_a_start(seed: int) -> None:
 
     import shapely
 
-    from cildrive.sim.generator import START_CLEAR_AHEAD_M
+    from cildrive.sim.layout import START_CLEAR_AHEAD_M
     from cildrive.sim.measure import car_footprint
 
     scene = generate_scene("parking_lot", seed)

@@ -34,8 +34,12 @@ def __getattr__(name: str):  # type: ignore[no-untyped-def]
         from cildrive.data import reader
 
         return getattr(reader, name)
-    if name in ("DatasetWriter", "RolloutRecorder", "WriteMode", "merge_shards"):
+    if name in ("DatasetWriter", "RolloutRecorder", "WriteMode"):
         from cildrive.data import writer
 
         return getattr(writer, name)
+    if name == "merge_shards":
+        from cildrive.data import shards
+
+        return shards.merge_shards
     raise AttributeError(name)

@@ -1,8 +1,9 @@
 """The paper's two environments, built in: a narrow track and a parking lot.
 
-Both are made by the layout builders of :mod:`cildrive.sim.generator` (a ring road with
-rounded corners and a grid of cross roads inside it) from fixed layouts written out
-here; the procedural generator feeds the same builders with random layouts. The paper
+Both are made by the layout builders of :mod:`cildrive.sim.layout` and
+:mod:`cildrive.sim.lot_layout` (a ring road with rounded corners and a grid of cross
+roads inside it) from fixed layouts written out here; the procedural generator
+(:mod:`cildrive.sim.generator`) feeds the same builders with random layouts. The paper
 gives each environment two numbers, and the geometry holds them exactly
 (``tests/sim/test_builtin.py`` measures them back):
 
@@ -14,17 +15,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from cildrive.sim.generator import (
-    Bump,
-    CarIntrusion,
-    EdgeIntrusion,
-    Gate,
-    LotLayout,
-    RingGrid,
-    TrackLayout,
-    build_lot,
-    build_track,
-)
+from cildrive.sim.layout import Bump, Gate, RingGrid, TrackLayout, build_track
+from cildrive.sim.lot_layout import CarIntrusion, EdgeIntrusion, LotLayout, build_lot
 from cildrive.sim.scene import GroundMaterial, ObstacleKind, Scene
 
 TRACK_WIDTH_M = 7.0  # the paper's narrow track
