@@ -15,7 +15,8 @@ import pytest
 from cildrive.errors import ConfigError, RendererError
 from cildrive.sim import camera as camera_mod
 from cildrive.sim.camera import Appearance, CameraConfig, Renderer, create_context
-from cildrive.sim.meshes import draw_commands, encode, ground_image, obstacle_mesh
+from cildrive.sim.ground import encode, ground_image
+from cildrive.sim.meshes import draw_commands, obstacle_mesh
 from cildrive.sim.scene import (
     DEFAULT_COLOUR,
     Ground,
@@ -279,9 +280,9 @@ def test_ground_image_has_road_markings_and_offroad():
 
 
 def test_a_big_scene_gets_coarser_ground_texels(monkeypatch, caplog):
-    from cildrive.sim import meshes
+    from cildrive.sim import ground
 
-    monkeypatch.setattr(meshes, "MAX_GROUND_TEXELS", 200_000)
+    monkeypatch.setattr(ground, "MAX_GROUND_TEXELS", 200_000)
     scene = make_scene()
     image = ground_image(scene, texel_m=0.05, margin_m=5.0, seed=0)
     assert image.rgba.shape[0] * image.rgba.shape[1] <= 200_000 and image.texel_m > 0.05

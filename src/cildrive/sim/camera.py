@@ -8,7 +8,7 @@ ground, one multi-draw-indirect for the obstacles, the camera as base instance),
 (each layer is drawn upside down, so no flip is needed).
 
 What is drawn: a sky gradient; the ground, textured with the top-down image of
-:func:`cildrive.sim.meshes.ground_image` (mipmapped; plain off-road colour beyond it, to
+:func:`cildrive.sim.ground.ground_image` (mipmapped; plain off-road colour beyond it, to
 the horizon); obstacles as solids with face normals (:func:`cildrive.sim.meshes.obstacle_mesh`)
 lit by a sun and an ambient light. Per batch slot an :class:`Appearance` sets the light,
 the sky, the ground's tint and noise and the obstacles' colour jitter.
@@ -23,7 +23,6 @@ of 2 (``sqrt``), which commutes with the lighting's products.
 
 from __future__ import annotations
 
-import ctypes
 import enum
 import math
 from dataclasses import dataclass
@@ -33,7 +32,9 @@ import moderngl
 import numpy as np
 
 from cildrive.errors import ConfigError, RendererError
-from cildrive.sim.meshes import draw_commands, encode, ground_image, ground_mesh, obstacle_mesh
+from cildrive.sim.gl_layers import Layers
+from cildrive.sim.ground import encode, ground_image
+from cildrive.sim.meshes import draw_commands, ground_mesh, obstacle_mesh
 from cildrive.sim.scene import Scene
 
 GL_VERSION = 430  # multi-draw indirect with a base instance
@@ -222,79 +223,6 @@ def _shader(name: str) -> str:
     return resources.files("cildrive.sim").joinpath("shaders", name).read_text()
 
 
-_GL_FUNCTIONS = {  # name: argument types (all return void but glCheckFramebufferStatus)
-    "glGenTextures": (ctypes.c_int, ctypes.c_void_p),
-    "glDeleteTextures": (ctypes.c_int, ctypes.c_void_p),
-    "glBindTexture": (ctypes.c_uint, ctypes.c_uint),
-    "glTexStorage3D": (ctypes.c_uint, ctypes.c_int, ctypes.c_uint, ctypes.c_int,
-                       ctypes.c_int, ctypes.c_int),
-    "glGenFramebuffers": (ctypes.c_int, ctypes.c_void_p),
-    "glDeleteFramebuffers": (ctypes.c_int, ctypes.c_void_p),
-    "glBindFramebuffer": (ctypes.c_uint, ctypes.c_uint),
-    "glFramebufferTexture": (ctypes.c_uint, ctypes.c_uint, ctypes.c_uint, ctypes.c_int),
-    "glCheckFramebufferStatus": (ctypes.c_uint,),
-    "glPixelStorei": (ctypes.c_uint, ctypes.c_int),
-    "glGetTexImage": (ctypes.c_uint, ctypes.c_int, ctypes.c_uint, ctypes.c_uint,
-                      ctypes.c_void_p),
-}
-
-
-def _gl_loader(ctx: moderngl.Context):
-    """name -> OpenGL function address: glcontext's own loader (any platform), else EGL's."""
-    glcontext = getattr(ctx.mglo, "_context", None)
-    if hasattr(glcontext, "load"):
-        return glcontext.load
-    proc = ctypes.CDLL("libEGL.so.1").eglGetProcAddress
-    proc.restype, proc.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
-    return lambda name: proc(name.encode())
-
-
-class _Layers:
-    """A framebuffer of ``count`` colour and depth layers (2D array textures), made with
-    raw OpenGL calls: moderngl has no depth texture arrays. Layer k is camera k's image."""
-
-    def __init__(self, ctx: moderngl.Context, width: int, height: int, count: int) -> None:
-        load = _gl_loader(ctx)
-        self._fn = {}
-        for name, args in _GL_FUNCTIONS.items():
-            address = load(name)
-            if not address:
-                raise RendererError(f"the OpenGL driver lacks {name}")
-            result = ctypes.c_uint if name == "glCheckFramebufferStatus" else None
-            self._fn[name] = ctypes.CFUNCTYPE(result, *args)(address)
-        gl = self._fn
-        self.textures = (ctypes.c_uint * 2)()
-        gl["glGenTextures"](2, self.textures)
-        for tex, fmt in zip(self.textures, (0x8058, 0x81A6), strict=True):  # RGBA8, DEPTH24
-            gl["glBindTexture"](0x8C1A, tex)  # GL_TEXTURE_2D_ARRAY
-            gl["glTexStorage3D"](0x8C1A, 1, fmt, width, height, count)
-        gl["glBindTexture"](0x8C1A, 0)
-        self.name = ctypes.c_uint()
-        gl["glGenFramebuffers"](1, ctypes.byref(self.name))
-        gl["glBindFramebuffer"](0x8D40, self.name.value)  # GL_FRAMEBUFFER
-        gl["glFramebufferTexture"](0x8D40, 0x8CE0, self.textures[0], 0)  # COLOR_ATTACHMENT0
-        gl["glFramebufferTexture"](0x8D40, 0x8D00, self.textures[1], 0)  # DEPTH_ATTACHMENT
-        status = gl["glCheckFramebufferStatus"](0x8D40)
-        self.fbo = ctx.detect_framebuffer(self.name.value)
-        _ = ctx.error  # detect_framebuffer's queries of texture attachments leave an error
-        if status != 0x8CD5:  # GL_FRAMEBUFFER_COMPLETE
-            self.release()
-            raise RendererError(f"layered framebuffer incomplete (status {status:#x})")
-        self.fbo.viewport = (0, 0, width, height)
-
-    def read_into(self, out: np.ndarray) -> None:
-        """Every layer as RGB bytes into the C-contiguous ``out`` (count, H, W, 3)."""
-        gl = self._fn
-        gl["glPixelStorei"](0x0D05, 1)  # GL_PACK_ALIGNMENT
-        gl["glBindTexture"](0x8C1A, self.textures[0])
-        gl["glGetTexImage"](0x8C1A, 0, 0x1907, 0x1401, out.ctypes.data)  # RGB, UNSIGNED_BYTE
-        gl["glBindTexture"](0x8C1A, 0)
-
-    def release(self) -> None:
-        self._fn["glDeleteFramebuffers"](1, ctypes.byref(self.name))
-        self._fn["glDeleteTextures"](2, self.textures)
-
-
 class Renderer:
     """Renders the front cameras of up to ``max_batch`` vehicles in one scene, together.
 
@@ -309,7 +237,7 @@ class Renderer:
         self._owns_ctx = ctx is None
         self.ctx: moderngl.Context | None = create_context() if ctx is None else ctx
         self._objects: list = []  # every OpenGL object made here, released by close()
-        self._layers: dict[int, _Layers] = {}
+        self._layers: dict[int, Layers] = {}
         self._per_pass = min(max_batch, MAX_LAYERS)
         self._looks = np.tile(Appearance.default().block_rows(), (max_batch, 1, 1))
         self._looks_loaded: tuple[int, int] | None = None
@@ -398,14 +326,14 @@ class Renderer:
                 index_element_size=4))
             self._indirect = self._gl(ctx.buffer(reserve=20 * 4 * t, dynamic=True))
 
-    def _target(self, count: int) -> _Layers:
+    def _target(self, count: int) -> Layers:
         """A layered framebuffer of exactly ``count`` layers (clearing costs what it covers);
         the last few sizes are kept."""
         layers = self._layers.pop(count, None)
         if layers is None:
             if len(self._layers) >= 3:
                 self._layers.pop(next(iter(self._layers))).release()
-            layers = _Layers(self.ctx, self.camera.width, self.camera.height, count)
+            layers = Layers(self.ctx, self.camera.width, self.camera.height, count)
         self._layers[count] = layers  # most recently used last
         return layers
 
