@@ -18,21 +18,10 @@ from cildrive.expert.planner import GlobalPlanner
 from cildrive.expert.purpose import PurposeConfig, PurposeSelector
 from cildrive.purposes import DrivingPurpose
 from cildrive.sim.mapplot import plot_scene
-from cildrive.sim.scene import Intersection, Node, Pose2D, Road, Scene, StartPose
+from cildrive.sim.testing import junction
 
 COLOURS = {DrivingPurpose.FOLLOW: "#2ca02c", DrivingPurpose.STRAIGHT: "#9467bd",
            DrivingPurpose.LEFT: "#ff7f0e", DrivingPurpose.RIGHT: "#d62728"}
-
-
-def crossing() -> Scene:
-    arms = {"w": (-30.0, 0.0), "e": (30.0, 0.0), "s": (0.0, -30.0), "n": (0.0, 30.0)}
-    nodes = (Node(id="c", x=0.0, y=0.0), *[Node(id=k, x=x, y=y) for k, (x, y) in arms.items()])
-    roads = tuple(Road(id=f"c{k}", start="c", end=k, width_m=7.0, points=((0.0, 0.0), xy))
-                  for k, xy in arms.items())
-    zone = Intersection(id="z", node="c", polygon=((-4.5, -4.5), (4.5, -4.5), (4.5, 4.5),
-                                                   (-4.5, 4.5)))
-    return Scene(name="purpose rule", nodes=nodes, roads=roads, intersections=(zone,),
-                 starts=(StartPose(id="s", pose=Pose2D(x=-25.0, y=0.0, yaw=0.0)),))
 
 
 def trajectory(turn_radius_m: float | None, dy: float) -> np.ndarray:
@@ -59,7 +48,7 @@ def drive(plan, poses: np.ndarray) -> list[tuple[np.ndarray, DrivingPurpose]]:  
 
 
 def main(out: str = "docs/purposes.png") -> None:
-    scene = crossing()
+    scene = junction(width_m=7.0, zone_half_m=4.5)
     planner = GlobalPlanner(scene)
     fig = Figure(figsize=(7.5, 6.5), dpi=120)
     FigureCanvasAgg(fig)

@@ -13,35 +13,13 @@ from cildrive.purposes import DrivingPurpose
 from cildrive.rollout import Driver, EpisodeResult, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import (
-    Node,
-    Obstacle,
-    ObstacleKind,
-    ObstacleShape,
-    Pose2D,
-    Road,
     Scene,
-    StartPose,
 )
+from cildrive.sim.testing import corridor
 
 SIM = SimConfig(render=False, route_length_m=40.0, timeout_s=12.0)
 STEP_KEYS = {"image", "purpose", "speed_mps", "pose", "steer_label_wheel_deg",
              "steer_applied_wheel_deg", "target_speed_mps", "crashed", "frame", "time_s"}
-
-
-def corridor(wall_at: float | None = None) -> Scene:
-    """A straight 6 m road along +x from 0 to 80 m, optionally with a wall across it."""
-    obstacles = ()
-    if wall_at is not None:
-        obstacles = (Obstacle(id="wall", kind=ObstacleKind.WALL,
-                              pose=Pose2D(x=wall_at, y=0.0, yaw=0.0), length_m=0.5,
-                              width_m=6.0, height_m=2.0, colour=(0.5, 0.5, 0.5),
-                              shape=ObstacleShape.BOX),)
-    return Scene(name="corridor",
-                 nodes=(Node(id="a", x=0.0, y=0.0), Node(id="b", x=80.0, y=0.0)),
-                 roads=(Road(id="ab", start="a", end="b", width_m=6.0,
-                             points=((0.0, 0.0), (80.0, 0.0))),),
-                 obstacles=obstacles,
-                 starts=(StartPose(id="s", pose=Pose2D(x=2.0, y=0.0, yaw=0.0)),))
 
 
 class Scripted:
@@ -92,7 +70,7 @@ def test_a_driver_that_finishes() -> None:
 
 
 def test_a_driver_that_crashes_at_a_known_place() -> None:
-    (res,), rows = run(corridor(wall_at=30.0), Scripted("go"))
+    (res,), rows = run(corridor(wall_at_m=30.0), Scripted("go"))
     assert res.outcome == "crash"
     assert res.crash["kind"] == "obstacle" and res.crash["obstacle_id"] == "wall"
     assert res.crash["obstacle_kind"] == "wall"

@@ -11,22 +11,8 @@ from cildrive.errors import ConfigError
 from cildrive.expert.planner import GlobalPlanner, command_for
 from cildrive.expert.purpose import PurposeConfig, PurposeSelector
 from cildrive.purposes import DrivingPurpose
-from cildrive.sim.scene import Intersection, Node, Pose2D, Road, Scene, StartPose
-
-
-def junction(arms: dict[str, tuple[float, float]]) -> Scene:
-    """Roads of 30 m from a centre node 'c' to each arm, and an 8 x 8 m zone around 'c'."""
-    nodes = (Node(id="c", x=0.0, y=0.0), *[Node(id=k, x=x, y=y) for k, (x, y) in arms.items()])
-    roads = tuple(Road(id=f"c{k}", start="c", end=k, width_m=6.0, points=((0.0, 0.0), xy))
-                  for k, xy in arms.items())
-    zone = Intersection(id="z", node="c", polygon=((-4.0, -4.0), (4.0, -4.0), (4.0, 4.0),
-                                                   (-4.0, 4.0)))
-    return Scene(name="junction", nodes=nodes, roads=roads, intersections=(zone,),
-                 starts=(StartPose(id="s", pose=Pose2D(x=-25.0, y=0.0, yaw=0.0)),))
-
-
-CROSSING = {"w": (-30.0, 0.0), "e": (30.0, 0.0), "s": (0.0, -30.0), "n": (0.0, 30.0)}
-TEE = {"w": (-30.0, 0.0), "e": (30.0, 0.0), "s": (0.0, -30.0)}  # the stem points south
+from cildrive.sim.scene import Scene
+from cildrive.sim.testing import TEE_ARMS, junction
 
 
 def plan_to(scene: Scene, start: tuple[float, float, float], arm: str):  # type: ignore[no-untyped-def]
@@ -41,7 +27,7 @@ def plan_to(scene: Scene, start: tuple[float, float, float], arm: str):  # type:
                                               ("n", DrivingPurpose.LEFT),
                                               ("s", DrivingPurpose.RIGHT)])
 def test_four_way_crossing_commands(arm: str, command: DrivingPurpose) -> None:
-    plan = plan_to(junction(CROSSING), (-25.0, 0.0, 0.0), arm)
+    plan = plan_to(junction(), (-25.0, 0.0, 0.0), arm)
     assert len(plan.crossings) == 1
     c = plan.crossings[0]
     assert c.command is command
@@ -51,7 +37,7 @@ def test_four_way_crossing_commands(arm: str, command: DrivingPurpose) -> None:
 
 
 def test_tee_from_the_stem_and_from_the_bar() -> None:
-    tee = junction(TEE)
+    tee = junction(TEE_ARMS)
     # Up the stem (heading north): east is a right turn, west a left turn.
     assert plan_to(tee, (0.0, -25.0, math.pi / 2), "e").crossings[0].command is DrivingPurpose.RIGHT
     assert plan_to(tee, (0.0, -25.0, math.pi / 2), "w").crossings[0].command is DrivingPurpose.LEFT
@@ -67,7 +53,7 @@ def test_command_thresholds() -> None:
 
 
 def left_turn_selector(**cfg: float) -> PurposeSelector:
-    plan = plan_to(junction(CROSSING), (-25.0, 0.0, 0.0), "n")
+    plan = plan_to(junction(), (-25.0, 0.0, 0.0), "n")
     return PurposeSelector(plan, PurposeConfig(**cfg))
 
 
@@ -106,7 +92,7 @@ def test_alpha_and_beta_are_configurable() -> None:
 
 
 def test_pose_noise_needs_a_generator_and_is_seeded() -> None:
-    plan = plan_to(junction(CROSSING), (-25.0, 0.0, 0.0), "n")
+    plan = plan_to(junction(), (-25.0, 0.0, 0.0), "n")
     cfg = PurposeConfig(position_noise_m=0.5, yaw_noise_rad=0.1)
     with pytest.raises(ValueError, match="generator"):
         PurposeSelector(plan, cfg)

@@ -14,38 +14,11 @@ from cildrive.bench import tracking_actions
 from cildrive.errors import ConfigError
 from cildrive.sim.env import CILDriveEnv
 from cildrive.sim.generator import generate_scene
-from cildrive.sim.scene import (
-    Node,
-    Obstacle,
-    ObstacleKind,
-    ObstacleShape,
-    Pose2D,
-    Road,
-    Scene,
-    StartPose,
-)
 from cildrive.sim.scene_io import dump_scene
+from cildrive.sim.testing import corridor
 from cildrive.sim.vector_env import CILDriveVectorEnv
 
 SMALL = {"camera": {"width": 96, "height": 32}}
-
-
-def corridor(obstacle_at: float | None = None, length: float = 60.0) -> Scene:
-    """A straight 6 m wide road along +x, optionally with a wall across it."""
-    obstacles = ()
-    if obstacle_at is not None:
-        obstacles = (Obstacle(id="wall", kind=ObstacleKind.WALL,
-                              pose=Pose2D(x=obstacle_at, y=0.0, yaw=0.0), length_m=0.5,
-                              width_m=6.0, height_m=2.0, colour=(0.5, 0.5, 0.5),
-                              shape=ObstacleShape.BOX),)
-    return Scene(
-        name="corridor",
-        nodes=(Node(id="a", x=0.0, y=0.0), Node(id="b", x=length, y=0.0)),
-        roads=(Road(id="ab", start="a", end="b", width_m=6.0,
-                    points=((0.0, 0.0), (length, 0.0))),),
-        obstacles=obstacles,
-        starts=(StartPose(id="s", pose=Pose2D(x=2.0, y=0.0, yaw=0.0)),),
-    )
 
 
 @pytest.mark.parametrize("env_id", ["cildrive/NarrowTrack-v0", "cildrive/ParkingLot-v0"])
@@ -102,7 +75,7 @@ def test_same_seed_same_frames_and_states() -> None:
 
 
 def test_crash_into_wall_is_reported_with_what_and_where() -> None:
-    env = CILDriveEnv(corridor(obstacle_at=20.0), config={**SMALL, "render": False})
+    env = CILDriveEnv(corridor(wall_at_m=20.0), config={**SMALL, "render": False})
     env.reset(seed=0)
     for _ in range(200):
         _, reward, term, trunc, info = env.step(np.array([0.0, 5.0], dtype=np.float32))
@@ -171,7 +144,7 @@ def test_vector_env_matches_single_envs() -> None:
 
 
 def test_vector_env_autoresets_next_step() -> None:
-    venv = CILDriveVectorEnv(num_envs=2, scene=corridor(obstacle_at=15.0),
+    venv = CILDriveVectorEnv(num_envs=2, scene=corridor(wall_at_m=15.0),
                              config={**SMALL, "render": False})
     venv.reset(seed=0)
     done_at = None
@@ -207,7 +180,7 @@ def test_bad_config_keys_are_clear() -> None:
 
 
 def test_steer_only_action_mode_holds_cruise_speed() -> None:
-    env = CILDriveEnv(corridor(length=200.0), config={**SMALL, "render": False,
+    env = CILDriveEnv(corridor(length_m=200.0), config={**SMALL, "render": False,
                                                       "action_mode": "steer"})
     assert env.action_space.shape == (1,)
     env.reset(seed=0)

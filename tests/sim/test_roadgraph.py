@@ -8,23 +8,11 @@ import numpy as np
 import pytest
 
 from cildrive.sim.roadgraph import Edge, RoadGraph
-from cildrive.sim.scene import Node, Pose2D, Road, Scene, StartPose
-
-
-def crossing() -> Scene:
-    """A four-way crossing at the origin with 30 m arms: w, e, s, n."""
-    arms = {"w": (-30.0, 0.0), "e": (30.0, 0.0), "s": (0.0, -30.0), "n": (0.0, 30.0)}
-    nodes = (Node(id="c", x=0.0, y=0.0), *[Node(id=k, x=x, y=y) for k, (x, y) in arms.items()])
-    roads = tuple(
-        Road(id=f"c{k}", start="c", end=k, width_m=6.0, points=((0.0, 0.0), xy))
-        for k, xy in arms.items()
-    )
-    return Scene(name="crossing", nodes=nodes, roads=roads,
-                 starts=(StartPose(id="w", pose=Pose2D(x=-25.0, y=0.0, yaw=0.0)),))
+from cildrive.sim.testing import junction
 
 
 def test_route_from_pose_follows_heading_then_choice() -> None:
-    g = RoadGraph(crossing())
+    g = RoadGraph(junction(zone_half_m=None))
     # Facing east on the west arm: drives towards the crossing (road cw backwards).
     edge, _ = g.locate(-25.0, 0.3, 0.1)
     assert edge == Edge("cw", False)
@@ -45,7 +33,7 @@ def test_route_from_pose_follows_heading_then_choice() -> None:
 
 
 def test_route_points_dense_and_stops_at_dead_end() -> None:
-    g = RoadGraph(crossing())
+    g = RoadGraph(junction(zone_half_m=None))
     route = g.route(-25.0, 0.0, 0.0, length_m=1000.0, choices=[0])
     steps = np.linalg.norm(np.diff(route.points, axis=0), axis=1)
     assert steps.max() <= 0.25 + 1e-9
@@ -53,7 +41,7 @@ def test_route_points_dense_and_stops_at_dead_end() -> None:
 
 
 def test_seeded_choices_repeat() -> None:
-    g = RoadGraph(crossing())
+    g = RoadGraph(junction(zone_half_m=None))
     picks = {g.route(-25.0, 0.0, 0.0, length_m=40.0, rng=np.random.default_rng(s)).edges[1]
              for s in range(30)}
     assert len(picks) == 3
@@ -63,7 +51,7 @@ def test_seeded_choices_repeat() -> None:
 
 
 def test_project_gives_arc_and_signed_lateral() -> None:
-    g = RoadGraph(crossing())
+    g = RoadGraph(junction(zone_half_m=None))
     route = g.route(-25.0, 0.0, 0.0, length_m=20.0)
     s, lat = route.project(np.array([-20.0, 1.5]))
     assert s == pytest.approx(5.0, abs=1e-9)
