@@ -35,3 +35,12 @@ class ConfigError(CildriveError):
 
 class RendererError(CildriveError):
     """The camera renderer cannot start (no OpenGL/EGL context) or was misused."""
+
+
+class CheckpointError(CildriveError):
+    """A checkpoint file is missing, malformed, or from an incompatible version."""
+
+    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None):
+        self.file, self.key, self.reason = file, key, reason
+        where = ": ".join(p for p in (file, key) if p)
+        super().__init__(f"{where}: {reason}" if where else reason)
