@@ -1,0 +1,178 @@
+"""The learned policy at run time: predict, low-pass filter, speed rule (paper, III.B).
+
+Every control step (10 Hz) :class:`PolicyDriver` reads only what a real car's policy
+would have, ``obs["image"]`` (N, H, W, 3) uint8, ``obs["purpose"]`` (N,) and
+``obs["speed"]`` (N, 1) [m/s], and never the simulator's privileged state (the ``batch``
+and ``plan`` the harness offers are ignored; both may be ``None``). Then:
+
+1. ``predictor.predict(images, purposes, speeds)`` gives a steering-wheel angle per car
+   [deg, positive left] (:mod:`cildrive.policy.predictor`);
+2. a first-order low-pass filter per car smooths it ("a is passed through the low pass
+   filter for smooth driving"): with cut-off ``fc`` and step ``dt``, exact for an input
+   held over each step (zero-order hold),
+
+       a = 1 - exp(-2 pi fc dt),    y_k = y_{k-1} + a (x_k - y_{k-1}),
+
+   so a step from 0 to 1 gives ``y_k = 1 - exp(-2 pi fc k dt)``. The state starts at 0
+   (wheels straight) on every :meth:`PolicyDriver.reset` of a slot. ``fc`` = 2 Hz by
+   default (a = 0.715 at 10 Hz); ``None`` or 0 turns the filter off (y = x);
+3. the filtered angle, clipped to full lock, is normalised by 540 deg (the action's
+   steer in -1 .. 1), and the target speed comes from the paper's rule: 15 km/h,
+   lowered in proportion to |filtered steering| down to ``min_speed_mps`` at
+   ``steer_at_floor`` (:class:`cildrive.expert.speed.SpeedRule`). The vehicle's own PI
+   controller holds that speed.
+
+This module imports nothing from :mod:`cildrive.sim`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from cildrive.errors import ConfigError
+from cildrive.expert.speed import KMH, SpeedRule
+
+STEER_NORM_WHEEL_DEG = 540.0  # the action's steer of 1 is this steering-wheel angle
+
+
+class Predictor(Protocol):
+    """What :class:`PolicyDriver` drives with (:mod:`cildrive.policy.predictor`)."""
+
+    camera_hw: tuple[int, int]  # (H, W) [px] of the images it expects
+    info: dict[str, Any]  # JSON-ready: checkpoint, config, epoch, metrics, code version
+
+    def predict(self, images: np.ndarray, purposes: np.ndarray,
+                speeds_mps: np.ndarray) -> np.ndarray:
+        """(N, H, W, 3) uint8, (N,) int, (N,) [m/s] -> (N,) steering-wheel angle [deg]."""
+        ...
+
+
+@dataclass(frozen=True, kw_only=True)
+class RuntimeConfig:
+    """How the learned policy's output becomes a command (see the module docstring)."""
+
+    filter_cutoff_hz: float | None = 2.0  # low-pass cut-off; None or 0: no filter
+    cruise_speed_kmh: float = 15.0  # the paper's target speed when driving straight
+    min_speed_mps: float = 1.5  # the floor of the speed rule
+    steer_at_floor: float = 1.0  # |normalised steering| where the floor is reached
+
+    def __post_init__(self) -> None:
+        fc = self.filter_cutoff_hz
+        if fc is not None and (isinstance(fc, bool) or not isinstance(fc, int | float)
+                               or not math.isfinite(fc) or fc < 0):
+            raise ConfigError(f"runtime.filter_cutoff_hz: must be a finite number >= 0 or "
+                              f"null, got {fc!r}")
+        for key in ("cruise_speed_kmh", "min_speed_mps", "steer_at_floor"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ConfigError(f"runtime.{key}: must be a finite number, got {v!r}")
+        if not self.cruise_speed_kmh > 0:
+            raise ConfigError(f"runtime.cruise_speed_kmh: must be > 0, "
+                              f"got {self.cruise_speed_kmh}")
+        if not 0 <= self.min_speed_mps <= self.cruise_speed_kmh * KMH:
+            raise ConfigError(f"runtime.min_speed_mps: must be in [0, cruise speed = "
+                              f"{self.cruise_speed_kmh * KMH:.3f} m/s], "
+                              f"got {self.min_speed_mps}")
+        if not 0 < self.steer_at_floor <= 1:
+            raise ConfigError(f"runtime.steer_at_floor: must be in (0, 1], "
+                              f"got {self.steer_at_floor}")
+
+    @property
+    def filtered(self) -> bool:
+        """Whether the low-pass filter is on."""
+        return bool(self.filter_cutoff_hz)
+
+    def speed_rule(self) -> SpeedRule:
+        """The speed rule with these numbers."""
+        return SpeedRule(cruise_speed_mps=self.cruise_speed_kmh * KMH,
+                         min_speed_mps=self.min_speed_mps, steer_at_floor=self.steer_at_floor)
+
+
+class LowPassFilter:
+    """First-order low-pass filters on an array of slots, exact for a held input.
+
+    ``gain`` is ``1 - exp(-2 pi cutoff_hz dt_s)`` (1 without a cut-off: no filtering).
+    Slots are added as needed when a longer array comes in; a new slot starts at 0.
+    """
+
+    def __init__(self, cutoff_hz: float | None, dt_s: float, slots: int = 0):
+        if not (dt_s > 0 and math.isfinite(dt_s)):
+            raise ConfigError(f"runtime: the control step must be > 0 s, got {dt_s}")
+        if cutoff_hz is not None and not (cutoff_hz >= 0 and math.isfinite(cutoff_hz)):
+            raise ConfigError(f"runtime.filter_cutoff_hz: must be >= 0, got {cutoff_hz}")
+        self.cutoff_hz, self.dt_s = cutoff_hz, float(dt_s)
+        self.gain = -math.expm1(-2.0 * math.pi * cutoff_hz * dt_s) if cutoff_hz else 1.0
+        self.state = np.zeros(slots, dtype=np.float64)
+
+    def reset(self, slot: int, value: float = 0.0) -> None:
+        """Start slot ``slot`` afresh at ``value``."""
+        self._grow(slot + 1)
+        self.state[slot] = value
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Filter one sample per slot, (N,) in, (N,) out (a copy of the new state)."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1)
+        self._grow(x.size)
+        y = self.state[:x.size]
+        y += self.gain * (x - y)
+        return y.copy()
+
+    def _grow(self, n: int) -> None:
+        if n > self.state.size:
+            self.state = np.concatenate([self.state, np.zeros(n - self.state.size)])
+
+
+class PolicyDriver:
+    """A :class:`cildrive.rollout.Driver` from a predictor, for any number of slots.
+
+    ``control_dt_s`` is the env's control step (0.1 s); ``max_steer_wheel_deg`` is full
+    lock and the normaliser of the action's steer (540 deg). After each :meth:`act`,
+    ``last_predicted_wheel_deg`` and ``last_command_wheel_deg`` (N,) hold the predictor's
+    raw output and the filtered command, for displays.
+    """
+
+    def __init__(self, predictor: Predictor, config: RuntimeConfig | None = None, *,
+                 control_dt_s: float, max_steer_wheel_deg: float = STEER_NORM_WHEEL_DEG):
+        if not (max_steer_wheel_deg > 0 and math.isfinite(max_steer_wheel_deg)):
+            raise ConfigError(f"runtime: max_steer_wheel_deg must be > 0, "
+                              f"got {max_steer_wheel_deg}")
+        self.predictor = predictor
+        self.config = config if config is not None else RuntimeConfig()
+        self.control_dt_s = float(control_dt_s)
+        self.max_steer_wheel_deg = float(max_steer_wheel_deg)
+        self.filter = LowPassFilter(self.config.filter_cutoff_hz, self.control_dt_s)
+        self.speed_rule = self.config.speed_rule()
+        self.last_predicted_wheel_deg = np.zeros(0)
+        self.last_command_wheel_deg = np.zeros(0)
+
+    def reset(self, slot: int, plan: Any = None, rng: np.random.Generator | None = None) -> None:
+        """A new episode in ``slot``: its filter starts at 0 (``plan``, ``rng`` unused)."""
+        self.filter.reset(int(slot))
+
+    def act(self, obs: dict[str, np.ndarray], batch: Any = None) -> np.ndarray:
+        """Actions (N, 2) ``[steer_norm, target_speed_mps]`` from ``obs`` alone."""
+        images = np.asarray(obs["image"])
+        if images.ndim != 4 or images.shape[3] != 3 or images.dtype != np.uint8:
+            raise ConfigError(f"runtime: obs['image'] must be (N, H, W, 3) uint8, got "
+                              f"{images.shape} {images.dtype}")
+        n = images.shape[0]
+        hw = tuple(int(v) for v in self.predictor.camera_hw)
+        if tuple(images.shape[1:3]) != hw:
+            raise ConfigError(f"runtime: the camera gives {images.shape[1]}x{images.shape[2]} "
+                              f"images (H x W); the policy expects {hw[0]}x{hw[1]}")
+        purposes = np.asarray(obs["purpose"]).reshape(n).astype(np.int64)
+        speeds = np.asarray(obs["speed"], dtype=np.float64).reshape(n)
+        raw = np.asarray(self.predictor.predict(images, purposes, speeds),
+                         dtype=np.float64).reshape(-1)
+        if raw.size != n or not np.isfinite(raw).all():
+            raise ConfigError(f"runtime: the predictor must return {n} finite angles, got "
+                              f"{raw.size} ({np.count_nonzero(~np.isfinite(raw))} not finite)")
+        lim = self.max_steer_wheel_deg
+        command = np.clip(self.filter(raw), -lim, lim)
+        steer = command / lim
+        self.last_predicted_wheel_deg, self.last_command_wheel_deg = raw, command
+        return np.column_stack([steer, self.speed_rule.target(steer)])
