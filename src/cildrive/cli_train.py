@@ -1,0 +1,87 @@
+"""The training side of the command line: ``train``, ``export`` and ``bench train``.
+
+Kept apart from :mod:`cildrive.cli` so that torch is imported only by these commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from cildrive.config import load_config
+    from cildrive.train import train
+
+    if args.resume and (args.config or args.set):
+        config = load_config(args.config or "cpu", args.set or ())  # must match the stored
+    elif args.resume:
+        config = None
+    else:
+        config = load_config(args.config or "cpu", args.set or ())
+    result = train(args.data, config, args.out, resume=args.resume, force=args.force,
+                   progress=not args.no_progress, epochs=args.epochs)
+    print(f"wrote {result.best_checkpoint} (best by validation), {result.last_checkpoint}, "
+          f"{result.out_dir / 'metrics.csv'}, {result.out_dir / 'tensorboard'}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from cildrive.policy.export import export_onnx
+
+    info = export_onnx(args.checkpoint, args.onnx, force=args.force, check=not args.no_check)
+    print(json.dumps(info, indent=2) if args.json else
+          f"wrote {info['path']} (opset {info['opset']}); onnxruntime vs PyTorch: max "
+          f"|prob diff| {info['max_abs_prob_diff']:.2e}, argmax agreement "
+          f"{100 * info['argmax_agreement']:.1f} %" if info.get("checked") else
+          f"wrote {info['path']}")
+    return 0
+
+
+def cmd_bench_train(args: argparse.Namespace) -> int:
+    from cildrive.bench import bench_train
+
+    result: dict[str, Any] = bench_train(args.config, overrides=args.set or (),
+                                         steps=args.steps, repeats=args.repeats)
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(f"{result['config']} ({result['backbone']}, {result['input']}, "
+              f"{result['precision']}): {result['train_images_per_s']:.1f} training images/s "
+              f"(batch {result['batch_size']}), {result['infer_ms_per_frame']:.2f} ms a frame "
+              f"(batch 1)")
+    return 0
+
+
+def add_commands(sub: Any, bench: Any) -> None:
+    """Add ``train`` and ``export`` to ``sub`` and ``train`` to the bench subcommands."""
+    q = sub.add_parser("train", help="train a conditional policy on recorded datasets")
+    q.add_argument("--data", nargs="+", required=True, metavar="H5", help="dataset files")
+    q.add_argument("--config", default=None,
+                   help="shipped config name (cpu, paper) or a YAML path (default: cpu)")
+    q.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a config key, e.g. optim.lr=3e-4 (repeatable)")
+    q.add_argument("--out", required=True, metavar="DIR", help="the run folder")
+    q.add_argument("--epochs", type=int, default=None,
+                   help="override optim.epochs (also to extend a resumed run)")
+    q.add_argument("--resume", action="store_true", help="go on from DIR/last.pt")
+    q.add_argument("--force", action="store_true", help="replace a run already in DIR")
+    q.add_argument("--no-progress", action="store_true", help="no progress bars")
+    q.set_defaults(func=cmd_train)
+
+    q = sub.add_parser("export", help="export a checkpoint to ONNX (checked with onnxruntime)")
+    q.add_argument("--checkpoint", required=True)
+    q.add_argument("--onnx", required=True, metavar="FILE", help="the .onnx file to write")
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
+    q.add_argument("--no-check", action="store_true", help="skip the onnxruntime parity check")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_export)
+
+    q = bench.add_parser("train", help="training images per second and inference latency")
+    q.add_argument("--config", default="cpu")
+    q.add_argument("--set", action="append", metavar="KEY=VALUE")
+    q.add_argument("--steps", type=int, default=10, help="timed training steps per repeat")
+    q.add_argument("--repeats", type=int, default=5, help="timed runs; the median is reported")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_bench_train)

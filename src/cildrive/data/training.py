@@ -1,0 +1,110 @@
+"""Training frames in memory: images resized once to the network's input, labels beside.
+
+:func:`load_frames` reads one or more recorded datasets (:mod:`cildrive.data.reader`),
+resizes every image with the runtime's own
+:func:`~cildrive.policy.preprocess.resize_images` and keeps them as one uint8 tensor,
+with the purpose, steering label, speed and a global episode number per frame.
+:func:`split_episodes` holds out whole episodes for validation (never single frames, whose
+neighbours 100 ms apart would leak into training).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from cildrive.data.reader import open_dataset
+from cildrive.errors import DatasetError
+
+CHUNK_FRAMES = 512  # images read and resized at a time
+
+
+@dataclass
+class FrameTable:
+    """Every frame of the given datasets, in file order."""
+
+    images: torch.Tensor  # (N, 3, h, w) uint8, at the network's input size
+    purpose: np.ndarray  # (N,) int64 DrivingPurpose values
+    steer_wheel_deg: np.ndarray  # (N,) float32, the expert's clean label
+    speed_mps: np.ndarray  # (N,) float32
+    episode: np.ndarray  # (N,) int64, numbered across files from 0
+    camera_hw: tuple[int, int]  # the recorded camera size
+    sources: list[dict[str, Any]] = field(default_factory=list)  # per file: path, counts
+
+    def __len__(self) -> int:
+        return int(self.purpose.shape[0])
+
+    @property
+    def num_episodes(self) -> int:
+        return int(self.episode.max()) + 1 if len(self) else 0
+
+
+def load_frames(paths: Sequence[str | os.PathLike[str]], input_hw: tuple[int, int], *,
+                max_memory_gb: float = 16.0, progress: bool = True) -> FrameTable:
+    """Load and resize every committed frame of ``paths`` (see the module docstring)."""
+    from tqdm import tqdm
+
+    from cildrive.policy.preprocess import resize_images
+
+    if not paths:
+        raise DatasetError("no dataset given", key="--data")
+    datasets = [open_dataset(p) for p in paths]
+    total = sum(d.num_frames for d in datasets)
+    h, w = input_hw
+    need_gb = total * 3 * h * w / 1e9
+    if need_gb > max_memory_gb:
+        raise DatasetError(f"{total} frames at {h} x {w} need {need_gb:.1f} GB in memory, "
+                           f"over data.max_memory_gb = {max_memory_gb}", key="--data")
+    shapes = {tuple(d.image_shape) for d in datasets if d.num_frames}
+    if len(shapes) > 1:
+        raise DatasetError(f"the datasets' camera images differ in size: {sorted(shapes)}",
+                           key="frames/image")
+    empty = [str(d.path) for d in datasets if d.num_frames == 0]
+    if empty:
+        raise DatasetError("no committed frames", file=empty[0], key="episodes")
+    images = torch.empty((total, 3, h, w), dtype=torch.uint8)
+    cols: dict[str, list[np.ndarray]] = {"purpose": [], "steer": [], "speed": [], "ep": []}
+    sources, at, ep_base = [], 0, 0
+    with tqdm(total=total, desc="loading frames", unit="frame", disable=not progress) as bar:
+        for d in datasets:
+            for start in range(0, d.num_frames, CHUNK_FRAMES):
+                stop = min(start + CHUNK_FRAMES, d.num_frames)
+                images[at + start:at + stop] = resize_images(d.images(slice(start, stop)), h, w)
+                bar.update(stop - start)
+            cols["purpose"].append(d.field("purpose").astype(np.int64))
+            cols["steer"].append(d.field("steer_label_wheel_deg").astype(np.float32))
+            cols["speed"].append(d.field("speed_mps").astype(np.float32))
+            cols["ep"].append(d.field("episode_index").astype(np.int64) + ep_base)
+            sources.append({"path": str(d.path), "frames": d.num_frames,
+                            "episodes": d.num_episodes, "scenes": d.scene_names})
+            at += d.num_frames
+            ep_base += d.num_episodes
+            d.close()
+    camera = next(iter(shapes))
+    return FrameTable(images=images, purpose=np.concatenate(cols["purpose"]),
+                      steer_wheel_deg=np.concatenate(cols["steer"]),
+                      speed_mps=np.concatenate(cols["speed"]),
+                      episode=np.concatenate(cols["ep"]), camera_hw=(camera[0], camera[1]),
+                      sources=sources)
+
+
+def split_episodes(num_episodes: int, val_fraction: float, seed: int
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """(train, validation) episode numbers: a seeded draw of whole episodes.
+
+    With ``val_fraction > 0`` at least one episode is held out, and at least one is kept
+    for training.
+    """
+    if num_episodes < 1:
+        raise DatasetError("no episodes to train on", key="episodes")
+    order = np.random.default_rng(np.random.SeedSequence([seed, 0x5917])).permutation(
+        num_episodes)
+    n_val = round(val_fraction * num_episodes)
+    if val_fraction > 0:
+        n_val = min(max(n_val, 1), num_episodes - 1)
+    return np.sort(order[n_val:]), np.sort(order[:n_val])

@@ -1,0 +1,115 @@
+"""Self-describing checkpoints, loadable with ``torch.load(..., weights_only=True)``.
+
+A checkpoint is a dict of plain values and tensors:
+
+* ``format`` (``"cildrive-checkpoint"``) and ``format_version`` (:data:`FORMAT_VERSION`):
+  a file of another format version is refused with a clear message;
+* ``code_version``: the cildrive version and git commit that wrote it;
+* ``config``: the whole training config (:class:`~cildrive.config.TrainConfig`) as plain
+  values; ``steering_bins``: classes, range and width; ``purpose_order`` and
+  ``branch_of_purpose``: which branch serves which driving purpose;
+* ``model``: the network's state dict; ``epoch`` (finished epochs), ``metrics`` (the
+  validation metrics of that epoch), ``history`` (every epoch's metrics);
+* for resuming: ``optimizer``, ``scheduler``, ``best_metric`` and ``step``.
+
+Files are written atomically (a temporary file, then a rename), so a crash never leaves a
+half-written checkpoint in place of a good one.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from cildrive.config import TrainConfig, load_config
+from cildrive.errors import CheckpointError, CildriveError
+from cildrive.policy.bins import SteeringBins
+from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
+from cildrive.purposes import PURPOSE_ORDER
+
+FORMAT = "cildrive-checkpoint"
+FORMAT_VERSION = 1
+
+
+def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path:
+    """Write ``state`` (see the module docstring; format fields are added) atomically."""
+    from cildrive.evaluate import code_version
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    full = {"format": FORMAT, "format_version": FORMAT_VERSION,
+            "code_version": code_version(), "purpose_order": list(PURPOSE_ORDER),
+            "branch_of_purpose": dict(BRANCH_OF_PURPOSE), **state}
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        torch.save(full, tmp)
+        tmp.replace(path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def load_checkpoint(path: str | os.PathLike[str],
+                    map_location: str | torch.device = "cpu") -> dict[str, Any]:
+    """A checkpoint's dict, checked for format, version and purpose mapping."""
+    path = Path(path)
+    file = str(path)
+    if not path.is_file():
+        raise CheckpointError("no such file", file=file)
+    try:
+        ck = torch.load(path, map_location=map_location, weights_only=True)
+    except Exception as exc:  # pickle, zip and torch errors alike
+        raise CheckpointError(f"not a readable checkpoint: {str(exc).splitlines()[0]}",
+                              file=file) from None
+    if not isinstance(ck, dict) or ck.get("format") != FORMAT:
+        raise CheckpointError(f"not a cildrive checkpoint (no format {FORMAT!r})", file=file,
+                              key="format")
+    version = ck.get("format_version")
+    if version != FORMAT_VERSION:
+        made_by = (ck.get("code_version") or {}).get("cildrive", "?")
+        raise CheckpointError(f"checkpoint format version {version} (written by cildrive "
+                              f"{made_by}); this cildrive reads version {FORMAT_VERSION}",
+                              file=file, key="format_version")
+    for key in ("config", "model", "steering_bins", "branch_of_purpose", "purpose_order"):
+        if key not in ck:
+            raise CheckpointError("missing", file=file, key=key)
+    unknown = set(ck["branch_of_purpose"]) - set(PURPOSE_ORDER)
+    if unknown or set(ck["purpose_order"]) != set(PURPOSE_ORDER):
+        raise CheckpointError(f"driving purposes {ck['purpose_order']} do not match this "
+                              f"cildrive's {list(PURPOSE_ORDER)}", file=file,
+                              key="purpose_order")
+    return ck
+
+
+def checkpoint_config(ck: dict[str, Any], file: str = "<checkpoint>") -> TrainConfig:
+    try:
+        return load_config(ck["config"])
+    except CildriveError as exc:
+        raise CheckpointError(f"its config is not valid here: {exc}", file=file,
+                              key="config") from None
+
+
+def model_from_checkpoint(ck: dict[str, Any], file: str = "<checkpoint>"
+                          ) -> tuple[BranchedPolicy, TrainConfig, SteeringBins]:
+    """The network (weights loaded, in eval mode), its config and its steering bins."""
+    cfg = checkpoint_config(ck, file)
+    model = BranchedPolicy(cfg.model)
+    try:
+        model.load_state_dict(ck["model"])
+    except RuntimeError as exc:
+        raise CheckpointError(f"weights do not fit the network: {str(exc).splitlines()[0]}",
+                              file=file, key="model") from None
+    model.eval()
+    bins = SteeringBins(num_classes=cfg.model.num_classes,
+                        max_steer_wheel_deg=cfg.model.max_steer_wheel_deg)
+    return model, cfg, bins
+
+
+def branch_index(ck: dict[str, Any]) -> torch.Tensor:
+    """(4,) int64: the branch of each DrivingPurpose value, from the checkpoint's mapping."""
+    return torch.tensor([int(ck["branch_of_purpose"][name]) for name in PURPOSE_ORDER],
+                        dtype=torch.int64)

@@ -1,0 +1,182 @@
+"""The branched network: a timm image backbone and one steering head per driving purpose.
+
+The paper's policy ``F_d`` is one function per purpose ``d``, each an InceptionResNetV2
+on the image, 50 % dropout and a fully connected layer to ``n`` steering classes (with a
+softmax, applied in the loss and at decoding). :class:`BranchedPolicy` offers both readings
+of "subdivided by d" (:class:`~cildrive.config.Branching`):
+
+* ``heads``: one shared backbone and one dropout + linear head per purpose (the branched
+  network of Codevilla et al.);
+* ``networks``: four separate backbone + head networks.
+
+Either way a sample's output, and so its loss and gradient, comes from its own branch
+only. The branch of each purpose is explicit (:data:`BRANCH_OF_PURPOSE`) and stored in
+every checkpoint. Images enter as uint8-valued tensors (B, 3, H, W) already resized to the
+config's input size (:func:`cildrive.policy.preprocess.resize_images`); the network
+normalises them itself, so an exported model takes the same input.
+
+Optional CILRS extras (off in the paper's config): ``speed_input`` feeds the measured
+speed into each head; ``speed_head`` predicts the speed from the image features.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from cildrive.config import Branching, ModelConfig
+from cildrive.errors import CheckpointError, ConfigError
+from cildrive.purposes import PURPOSE_ORDER
+
+log = logging.getLogger(__name__)
+
+# purpose name -> branch index; the network has one branch per entry
+BRANCH_OF_PURPOSE: dict[str, int] = {name: i for i, name in enumerate(PURPOSE_ORDER)}
+NUM_BRANCHES = len(BRANCH_OF_PURPOSE)
+SPEED_SCALE_MPS = 5.0  # speeds are divided by this before entering the network
+
+
+def create_backbone(cfg: ModelConfig) -> nn.Module:
+    """A timm backbone without its classifier, built offline (no weights downloaded)."""
+    import timm
+
+    try:
+        model = timm.create_model(cfg.backbone, pretrained=False, num_classes=0)
+    except RuntimeError as exc:  # timm's "Unknown model"
+        raise ConfigError(f"model.backbone: {exc}") from None
+    if cfg.pretrained_path:
+        _load_backbone_weights(model, Path(cfg.pretrained_path))
+    return model
+
+
+def _load_backbone_weights(model: nn.Module, path: Path) -> None:
+    if not path.is_file():
+        raise ConfigError(f"model.pretrained_path: {path}: no such file")
+    try:
+        if path.suffix == ".safetensors":
+            from safetensors.torch import load_file
+
+            state = load_file(str(path))
+        else:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # torch and safetensors raise many kinds
+        raise CheckpointError(f"cannot read backbone weights: {exc}", file=str(path)) from None
+    if isinstance(state, dict) and "state_dict" in state:
+        state = state["state_dict"]
+    own = model.state_dict()
+    usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
+    if not usable:
+        raise CheckpointError("no tensor matches the backbone's names and shapes",
+                              file=str(path))
+    model.load_state_dict(usable, strict=False)
+    log.info("loaded %d of %d backbone tensors from %s", len(usable), len(own), path)
+
+
+class Head(nn.Module):
+    """Dropout, then a linear layer to the steering classes (logits)."""
+
+    def __init__(self, features: int, num_classes: int, dropout: float, speed_input: bool):
+        super().__init__()
+        self.speed = nn.Sequential(nn.Linear(1, 64), nn.ReLU()) if speed_input else None
+        self.dropout = nn.Dropout(dropout)
+        self.fc = nn.Linear(features + (64 if speed_input else 0), num_classes)
+
+    def forward(self, feats: torch.Tensor, speed: torch.Tensor | None) -> torch.Tensor:
+        if self.speed is not None:
+            assert speed is not None, "speed_input needs the speed"
+            feats = torch.cat([feats, self.speed(speed[:, None] / SPEED_SCALE_MPS)], dim=1)
+        return self.fc(self.dropout(feats))
+
+
+class _Network(nn.Module):
+    """One backbone with its heads (four in ``heads`` mode, one in ``networks`` mode)."""
+
+    def __init__(self, cfg: ModelConfig, heads: int):
+        super().__init__()
+        self.backbone = create_backbone(cfg)
+        dummy = torch.zeros(1, 3, cfg.input_height, cfg.input_width)
+        with torch.no_grad():
+            self.backbone.eval()
+            features = int(self.backbone(dummy).shape[-1])
+            self.backbone.train()
+        self.heads = nn.ModuleList(Head(features, cfg.num_classes, cfg.dropout,
+                                        cfg.speed_input) for _ in range(heads))
+        self.speed_head = (nn.Sequential(nn.Linear(features, 64), nn.ReLU(), nn.Linear(64, 1))
+                           if cfg.speed_head else None)
+
+
+class BranchedPolicy(nn.Module):
+    """Image (uint8-valued, B x 3 x H x W) and branch index -> steering-class logits."""
+
+    def __init__(self, cfg: ModelConfig):
+        super().__init__()
+        self.cfg = cfg
+        n = 1 if cfg.branching == Branching.NETWORKS else NUM_BRANCHES
+        count = NUM_BRANCHES if cfg.branching == Branching.NETWORKS else 1
+        self.nets = nn.ModuleList(_Network(cfg, n) for _ in range(count))
+        import timm.data
+
+        data_cfg = timm.data.resolve_data_config({}, model=self.nets[0].backbone)
+        mean = torch.tensor(data_cfg["mean"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
+        std = torch.tensor(data_cfg["std"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
+        self.register_buffer("mean", mean, persistent=False)
+        self.register_buffer("std", std, persistent=False)
+
+    def normalize(self, image: torch.Tensor) -> torch.Tensor:
+        return (image.float() - self.mean) / self.std
+
+    def forward(self, image: torch.Tensor, branch: torch.Tensor,
+                speed: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+        """``logits`` (B, n) of each sample's own branch, and ``speed`` (B,) with a speed head.
+
+        ``branch`` (B,) int64 holds branch indices (:data:`BRANCH_OF_PURPOSE`).
+        """
+        x = self.normalize(image)
+        if self.cfg.branching == Branching.HEADS:
+            net = self.nets[0]
+            feats = net.backbone(x)
+            out = torch.stack([h(feats, speed) for h in net.heads], dim=1)  # (B, 4, n)
+            logits = out.gather(1, branch.view(-1, 1, 1).expand(-1, 1, out.shape[-1]))[:, 0]
+            result = {"logits": logits}
+            if net.speed_head is not None:
+                result["speed"] = net.speed_head(feats)[:, 0] * SPEED_SCALE_MPS
+            return result
+        return self._forward_networks(x, branch, speed)
+
+    def _forward_networks(self, x: torch.Tensor, branch: torch.Tensor,
+                          speed: torch.Tensor | None) -> dict[str, torch.Tensor]:
+        # Each network sees only its own samples: four backbones cost no more than one.
+        logits = x.new_zeros((x.shape[0], self.cfg.num_classes))
+        pred_speed = x.new_zeros((x.shape[0],)) if self.cfg.speed_head else None
+        for b, net in enumerate(self.nets):
+            idx = torch.nonzero(branch == b, as_tuple=True)[0]
+            if idx.numel() == 0:
+                continue
+            feats = net.backbone(x[idx])
+            sp = speed[idx] if speed is not None else None
+            logits = logits.index_put((idx,), net.heads[0](feats, sp).to(logits.dtype))
+            if pred_speed is not None and net.speed_head is not None:
+                pred_speed = pred_speed.index_put(
+                    (idx,), (net.speed_head(feats)[:, 0] * SPEED_SCALE_MPS).to(x.dtype))
+        result = {"logits": logits}
+        if pred_speed is not None:
+            result["speed"] = pred_speed
+        return result
+
+    def forward_all(self, image: torch.Tensor,
+                    speed: torch.Tensor | None = None) -> torch.Tensor:
+        """Logits of every branch (B, 4, n): for export, where shapes must not depend on data."""
+        x = self.normalize(image)
+        if self.cfg.branching == Branching.HEADS:
+            feats = self.nets[0].backbone(x)
+            return torch.stack([h(feats, speed) for h in self.nets[0].heads], dim=1)
+        return torch.stack([net.heads[0](net.backbone(x), speed) for net in self.nets], dim=1)
+
+    def branch_parameters(self, branch: int) -> list[nn.Parameter]:
+        """The parameters that belong to branch ``branch`` alone (its head, its network)."""
+        if self.cfg.branching == Branching.HEADS:
+            return list(self.nets[0].heads[branch].parameters())
+        return list(self.nets[branch].parameters())

@@ -1,0 +1,78 @@
+"""A trained policy ready to drive: camera images and purposes in, steering angles out.
+
+:func:`load_predictor` loads a checkpoint; :meth:`Predictor.predict` resizes the camera
+images exactly as training did (:func:`~cildrive.policy.preprocess.resize_images`), runs
+each sample through its purpose's branch and decodes the steering class distribution
+into a steering-wheel angle by the config's ``model.decode`` (argmax or expectation).
+It reads nothing but the image, the purpose and (for ``speed_input`` models) the speed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from cildrive.config import Decode
+from cildrive.errors import CheckpointError
+from cildrive.policy.checkpoint import branch_index, load_checkpoint, model_from_checkpoint
+from cildrive.policy.preprocess import resize_images
+
+
+class Predictor:
+    """The learned steering policy of one checkpoint (see the module docstring)."""
+
+    def __init__(self, ck: dict[str, Any], *, file: str = "<checkpoint>", device: str = "cpu",
+                 decode: Decode | None = None):
+        self.model, self.config, self.bins = model_from_checkpoint(ck, file)
+        self.device = torch.device(device)
+        self.model.to(self.device)
+        self.decode = Decode(decode) if decode is not None else self.config.model.decode
+        self.branch_of = branch_index(ck).to(self.device)
+        self.input_hw = (self.config.model.input_height, self.config.model.input_width)
+        cam = ck.get("camera_hw") or (120, 360)
+        self.camera_hw: tuple[int, int] = (int(cam[0]), int(cam[1]))
+        metrics = ck.get("metrics") or {}
+        self.info: dict[str, Any] = {
+            "checkpoint": file, "config": self.config.name, "epoch": int(ck.get("epoch", 0)),
+            "backbone": self.config.model.backbone,
+            "branching": self.config.model.branching.value, "decode": self.decode.value,
+            "input_hw": list(self.input_hw),
+            "val_top1": metrics.get("val_top1"), "code_version": ck.get("code_version"),
+        }
+
+    @torch.inference_mode()
+    def logits(self, images: np.ndarray, purposes: np.ndarray,
+               speeds_mps: np.ndarray | None = None) -> torch.Tensor:
+        """(N, n) logits of each sample's own branch."""
+        x = resize_images(images, *self.input_hw).to(self.device)
+        p = torch.as_tensor(np.asarray(purposes, dtype=np.int64).reshape(-1),
+                            device=self.device)
+        speed = None
+        if self.config.model.speed_input:
+            speed = torch.as_tensor(np.asarray(speeds_mps, dtype=np.float32).reshape(-1),
+                                    device=self.device)
+        return self.model(x, self.branch_of[p], speed)["logits"].float()
+
+    def predict(self, images: np.ndarray, purposes: np.ndarray,
+                speeds_mps: np.ndarray | None = None) -> np.ndarray:
+        """(N,) steering-wheel angles [deg], positive left, for (N, H, W, 3) uint8 images."""
+        if len(images) == 0:
+            return np.zeros(0)
+        logits = self.logits(images, purposes, speeds_mps)
+        return self.bins.decode(logits, self.decode).cpu().numpy().astype(np.float64)
+
+
+def load_predictor(path: str | os.PathLike[str], *, device: str = "cpu",
+                   decode: Decode | str | None = None) -> Predictor:
+    """The policy of a checkpoint file; raises :class:`~cildrive.errors.CheckpointError`."""
+    file = str(Path(path))
+    ck = load_checkpoint(path, map_location=device)
+    try:
+        return Predictor(ck, file=file, device=device,
+                         decode=Decode(decode) if decode is not None else None)
+    except ValueError as exc:
+        raise CheckpointError(str(exc), file=file) from None
