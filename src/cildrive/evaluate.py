@@ -1,22 +1,37 @@
-"""Closed-loop evaluation: seeded runs of a driver, their metrics, and report.json.
+"""Closed-loop evaluation: seeded runs of a driver, their metrics, and the report files.
 
-``cildrive evaluate --driver expert --scene SCENE --runs 100 --seed K --out DIR`` drives
-``runs`` episodes with :func:`cildrive.rollout.run_episodes` (perturbed starts, random
-routes) and writes ``DIR/report.json``:
+``cildrive evaluate (--checkpoint C | --driver expert) --scene SCENE --runs 100 --seed K
+--out DIR`` drives ``runs`` episodes with :func:`cildrive.rollout.run_episodes`
+(perturbed starts, random routes) and writes, into ``DIR``:
 
-* the metrics (:func:`metrics`): ``runs``, ``successes``, ``crashes``, ``timeouts``,
-  ``success_rate``, ``crash_rate``, ``timeout_rate``, ``crashes_by_kind`` (obstacle or
-  edge), ``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
-  ``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance of
-  the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``;
-* ``per_run``: each run's seed and run id, start, outcome, crash (what was hit, where,
-  when), distance, duration, route completion, lateral error and clearances;
-* what made it: scene name and source and the scene itself (``scene_definition``, in the
-  scene file format), driver, every config, the seed, the code version
-  (``cildrive.__version__`` and the git commit where there is one), the wall time.
+* ``report.json`` (written last, so its presence means the others are complete):
 
-Drivers are chosen by name from :data:`DRIVERS`; the evaluation issue adds learned
-policies (``--checkpoint``) and figures.
+  * the metrics (:func:`metrics`): ``runs``, ``successes``, ``crashes``, ``timeouts``,
+    ``success_rate``, ``crash_rate``, ``timeout_rate``, ``crashes_by_kind`` (obstacle or
+    edge), ``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
+    ``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance
+    of the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``,
+    ``steering_smoothness`` [deg/s] (the mean absolute rate of change of the commanded
+    steering-wheel angle: the sum over all runs of ``|theta_k+1 - theta_k|`` over their
+    driven time), ``mean_duration_s``;
+  * ``per_run``: each run's seed and run id, start, outcome, crash (what was hit, where,
+    when), distance, duration, route completion, lateral error, clearances, steering
+    smoothness;
+  * what made it: scene name, source and the scene itself (``scene_definition``, in the
+    scene file format), driver, ``checkpoint`` (the predictor's ``info``, for a learned
+    policy), every config (the policy's runtime under ``config.driver``), the seed, the
+    code version (``cildrive.__version__`` and the git commit), the wall time; ``files``
+    names the other two files;
+
+* ``report.md``: the metrics as a table, the figure, the crashes
+  (:func:`cildrive.report.evaluation_markdown`);
+* ``trajectories.png``: the paper's figure 2 for these runs
+  (:func:`cildrive.report.plot_trajectories`).
+
+Drivers are chosen by name from :data:`DRIVERS`: ``expert`` (privileged, no camera), and
+``policy``, a learned policy from a checkpoint (or a predictor object) run by
+:class:`cildrive.policy.runtime.PolicyDriver`, with the camera rendered at the size the
+policy expects.
 """
 
 from __future__ import annotations
@@ -33,13 +48,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cildrive import __version__
-from cildrive.errors import CildriveError
+from cildrive.errors import CheckpointError, CildriveError
+from cildrive.report import FIGURE_NAME
 from cildrive.rollout import Driver, EpisodeResult, evaluation_sim_config, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
 
 REPORT_NAME = "report.json"
+MARKDOWN_NAME = "report.md"
 REPORT_SCHEMA = "cildrive.evaluation/1"
 
 
@@ -50,9 +69,18 @@ def _expert(scene: Scene, sim_config: SimConfig, **options: Any) -> Driver:
     return ExpertDriver(scene, sim_config.vehicle, config)
 
 
+def _policy(scene: Scene, sim_config: SimConfig, *, predictor: Any,
+            runtime_config: Any = None, **options: Any) -> Driver:
+    from cildrive.policy.runtime import PolicyDriver
+
+    return PolicyDriver(predictor, runtime_config, control_dt_s=sim_config.control_dt_s,
+                        max_steer_wheel_deg=math.degrees(sim_config.vehicle.max_steer_wheel_rad))
+
+
 # name -> (factory, renders by default: does the driver look at the camera?)
 DRIVERS: dict[str, tuple[Callable[..., Driver], bool]] = {
     "expert": (_expert, False),
+    "policy": (_policy, True),
 }
 
 
@@ -68,6 +96,22 @@ def code_version() -> dict[str, Any]:
     except (OSError, subprocess.SubprocessError):
         pass
     return {"cildrive": __version__, "git_commit": commit}
+
+
+def steering_travel(result: EpisodeResult) -> tuple[float, float]:
+    """(sum of |change| of the commanded steering-wheel angle [deg], time it took [s])."""
+    steer = np.asarray(result.steer_applied_wheel_deg, dtype=np.float64)
+    if steer.size < 2 or result.steps < 1:
+        return 0.0, 0.0
+    dt_s = result.duration_s / result.steps
+    return float(np.abs(np.diff(steer)).sum()), (steer.size - 1) * dt_s
+
+
+def steering_smoothness(results: Sequence[EpisodeResult]) -> float | None:
+    """Mean |rate| of the commanded steering-wheel angle [deg/s], pooled over runs."""
+    travel = [steering_travel(r) for r in results]
+    time_s = sum(t for _, t in travel)
+    return sum(d for d, _ in travel) / time_s if time_s > 0 else None
 
 
 def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
@@ -101,14 +145,60 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "mean_abs_lateral_error_m": mean([r.mean_abs_lateral_error_m for r in results]),
         "min_clearance_m": min(clearances) if clearances else None,
         "min_edge_clearance_m": min((r.min_edge_clearance_m for r in results), default=None),
+        "steering_smoothness": steering_smoothness(results),  # [deg/s]
         "mean_duration_s": mean([r.duration_s for r in results]),
     }
+
+
+def run_summary(result: EpisodeResult) -> dict[str, Any]:
+    """One run of ``per_run``: the harness's summary plus its steering smoothness."""
+    out = result.summary()
+    out["steering_smoothness"] = steering_smoothness([result])  # [deg/s]
+    return out
+
+
+def resolve_driver(driver: str | None, policy_given: bool) -> str:
+    """The name in :data:`DRIVERS` for ``--driver`` and whether a policy was given."""
+    if policy_given:
+        if driver not in (None, "policy"):
+            raise CildriveError(f"--driver {driver} and --checkpoint exclude each other: "
+                                f"a checkpoint is driven by the learned policy")
+        return "policy"
+    name = "expert" if driver is None else driver
+    if name not in DRIVERS:
+        raise CildriveError(f"--driver: unknown driver {name!r}; one of {sorted(DRIVERS)}")
+    if name == "policy":
+        raise CildriveError("the learned policy needs --checkpoint")
+    return name
+
+
+def load_policy(checkpoint: str | os.PathLike[str], *, device: str = "cpu") -> Any:
+    """The predictor of a checkpoint file; :class:`CheckpointError` if there is none."""
+    path = Path(checkpoint)
+    if not path.is_file():
+        reason = "is a folder, not a checkpoint file" if path.is_dir() else "no such file"
+        raise CheckpointError(reason, file=str(path))
+    from cildrive.policy.predictor import load_predictor
+
+    return load_predictor(path, device=device)
+
+
+def policy_camera(predictor: Any, camera: Any = None) -> Any:
+    """``camera`` (a CameraConfig; default: the default one) at the predictor's size."""
+    from cildrive.sim.camera import CameraConfig
+
+    h, w = (int(v) for v in predictor.camera_hw)
+    return dataclasses.replace(camera or CameraConfig(), width=w, height=h)
 
 
 def evaluate(
     scene: str,
     *,
-    driver: str = "expert",
+    driver: str | None = None,
+    checkpoint: str | os.PathLike[str] | None = None,
+    predictor: Any = None,
+    runtime_config: Any = None,
+    device: str = "cpu",
     runs: int,
     seed: int,
     out_dir: str | os.PathLike[str],
@@ -119,17 +209,24 @@ def evaluate(
     progress: bool = True,
     **driver_options: Any,
 ) -> tuple[dict[str, Any], Path]:
-    """Run the evaluation and write its report; returns (report, path written).
+    """Run the evaluation and write its reports; returns (report, report.json's path).
 
-    ``scene`` is a built-in name or a scene file. ``render=None`` renders only for
-    drivers that look at the camera (not the expert). ``sim_overrides`` go over
-    :func:`cildrive.rollout.evaluation_sim_config` (e.g. ``route_length_m``).
+    The driver is the expert (``driver=None`` or ``"expert"``), or the learned policy of
+    ``checkpoint`` (loaded on ``device`` by
+    :func:`cildrive.policy.predictor.load_predictor`) or of an already loaded
+    ``predictor``, run with ``runtime_config``
+    (:class:`cildrive.policy.runtime.RuntimeConfig`; default: the paper's). The camera is
+    rendered at the predictor's ``camera_hw``. ``scene`` is a built-in name or a scene
+    file. ``render=None`` renders only for drivers that look at the camera (not the
+    expert). ``sim_overrides`` go over :func:`cildrive.rollout.evaluation_sim_config`
+    (e.g. ``route_length_m``). Nothing is written unless every run finished.
     """
     from cildrive.expert.purpose import PurposeConfig
     from cildrive.sim.scene_io import load_scene, scene_to_dict
 
-    if driver not in DRIVERS:
-        raise CildriveError(f"--driver: unknown driver {driver!r}; one of {sorted(DRIVERS)}")
+    name = resolve_driver(driver, checkpoint is not None or predictor is not None)
+    if checkpoint is not None and predictor is not None:
+        raise CildriveError("evaluate: give a checkpoint or a predictor, not both")
     if runs < 1 or batch_size < 1:
         raise CildriveError(f"--runs and --batch-size must be at least 1, got {runs}, "
                             f"{batch_size}")
@@ -138,9 +235,14 @@ def evaluate(
         raise CildriveError(f"{out}: exists; pass --force to overwrite it")
     if out.parent.exists() and not out.parent.is_dir():
         raise CildriveError(f"{out.parent}: exists and is not a folder")
-    factory, renders = DRIVERS[driver]
-    scene_obj = load_scene(scene)
+    factory, renders = DRIVERS[name]
     overrides = dict(sim_overrides or {})
+    if name == "policy":
+        if predictor is None:
+            predictor = load_policy(checkpoint, device=device)  # type: ignore[arg-type]
+        driver_options.update(predictor=predictor, runtime_config=runtime_config)
+        overrides["camera"] = policy_camera(predictor, overrides.get("camera"))
+    scene_obj = load_scene(scene)
     overrides["render"] = renders if render is None else bool(render)
     try:
         sim_config = evaluation_sim_config(**overrides)
@@ -162,7 +264,9 @@ def evaluate(
         "schema": REPORT_SCHEMA,
         "scene": scene_obj.name,
         "scene_source": str(scene),
-        "driver": driver,
+        "driver": name,
+        "checkpoint": (dict(predictor.info, path=str(checkpoint)) if checkpoint is not None
+                       else (dict(predictor.info) if predictor is not None else None)),
         **metrics(results),
         "seed": int(seed),
         "batch_size": int(batch_size),
@@ -175,10 +279,30 @@ def evaluate(
         "scene_definition": scene_to_dict(scene_obj),
         "code_version": code_version(),
         "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "per_run": [r.summary() for r in results],
+        "files": {"markdown": MARKDOWN_NAME, "figure": FIGURE_NAME},
+        "per_run": [run_summary(r) for r in results],
     }
-    write_report(report, out)
+    write_evaluation(report, results, scene_obj, out)
     return report, out
+
+
+def write_evaluation(report: dict[str, Any], results: Sequence[EpisodeResult], scene: Scene,
+                     path: Path) -> None:
+    """The figure, report.md, then report.json (last: it vouches for the other two)."""
+    from cildrive.report import evaluation_markdown, save_trajectory_figure
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    title = (f"{report['scene']}: {report['driver']}, {report['runs']} runs, "
+             f"{report['crashes']} crashes")
+    save_trajectory_figure(scene, results, path.parent / FIGURE_NAME, title=title)
+    md = path.parent / MARKDOWN_NAME
+    tmp = md.with_name(f".{md.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(evaluation_markdown(report, figure=FIGURE_NAME), encoding="utf-8")
+        tmp.replace(md)
+    finally:
+        tmp.unlink(missing_ok=True)
+    write_report(report, path)
 
 
 def write_report(report: dict[str, Any], path: Path) -> None:
@@ -213,6 +337,8 @@ def format_summary(report: dict[str, Any]) -> str:
         f"{metres(report['min_edge_clearance_m'])} (edge); "
         f"{report['distance_km']:.2f} km in {report['wall_time_s']:.1f} s",
     ]
+    if report.get("steering_smoothness") is not None:
+        lines[1] += f", steering {report['steering_smoothness']:.1f} deg/s"
     for r in report["per_run"]:
         if r["outcome"] == "crash":
             c = r["crash"] or {}

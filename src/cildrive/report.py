@@ -1,0 +1,310 @@
+"""Figures and reports of evaluations: the paper's figure 2, report.md, a summary page.
+
+* :func:`plot_trajectories` draws the paper's figure 2 for a set of runs on the scene's
+  map (:func:`cildrive.sim.mapplot.plot_scene`, intersection zones as blue dashed boxes):
+  every run's trajectory as one red line (``gid="trajectory"``), the driving purpose as
+  green dashes along the trajectory wherever it is not *follow*, with a green arrow where
+  the purpose switched on pointing the commanded way (straight on, left, right), and each
+  crash as a black x (one line, ``gid="crashes"``). :func:`save_trajectory_figure` writes
+  it as PNG.
+* :func:`evaluation_markdown` is the text of ``DIR/report.md``: the metrics as a table,
+  the figure, the crashes (where, into what), and what made the report.
+* :func:`write_summary_report` puts several evaluations side by side in one markdown
+  page: per scene, the policy's crashes per 100 runs beside the expert's and the paper's.
+
+Figures are plain Agg figures (no pyplot): this works headless.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.lines import Line2D
+
+from cildrive.purposes import DrivingPurpose
+from cildrive.sim.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene
+from cildrive.sim.scene import Scene
+
+if TYPE_CHECKING:
+    from cildrive.rollout import EpisodeResult
+
+TRAJECTORY_COLOUR = "red"  # the paper's figure 2
+PURPOSE_COLOUR = "#00a651"  # green dashes and arrows
+CRASH_COLOUR = "black"
+PURPOSE_ARROW_M = 3.0  # length of a purpose arrow [m]
+PAPER_CRASHES_PER_100: dict[str, float] = {  # section IV: "about 35 crashes" in 100 runs
+    "narrow_track": 0.0,  # "able to drive this track without collision"
+    "parking_lot": 35.0,
+}
+FIGURE_NAME = "trajectories.png"
+_TURN_RAD = {DrivingPurpose.STRAIGHT: 0.0, DrivingPurpose.LEFT: math.pi / 2,
+             DrivingPurpose.RIGHT: -math.pi / 2}
+
+
+# ----------------------------------------------------------------------------- figure
+def plot_trajectories(scene: Scene, results: Sequence[EpisodeResult], *,
+                      ax: Axes | None = None, title: str | None = None) -> Axes:
+    """The paper's figure 2 for ``results`` on ``scene``'s map; returns the axes."""
+    if ax is None:
+        ax = new_axes(map_figsize(scene), 100)
+    plot_scene(scene, ax, show_starts=False)
+    crashes: list[tuple[float, float]] = []
+    for r in results:
+        xy = np.vstack([r.trajectory[:, :2], np.asarray(r.final_pose)[None, :2]])
+        ax.plot(xy[:, 0], xy[:, 1], color=TRAJECTORY_COLOUR, lw=0.8, alpha=0.8, zorder=6,
+                gid="trajectory", solid_capstyle="round")
+        _draw_purposes(ax, r.trajectory, np.asarray(r.purposes))
+        if r.outcome == "crash" and r.crash and r.crash.get("x") is not None:
+            crashes.append((float(r.crash["x"]), float(r.crash["y"])))
+    if crashes:
+        cx, cy = np.array(crashes).T
+        ax.plot(cx, cy, linestyle="none", marker="x", color=CRASH_COLOUR, ms=7, mew=1.8,
+                zorder=8, gid="crashes")
+    n_crash = len(crashes)
+    handles = [
+        Line2D([], [], color=TRAJECTORY_COLOUR, label=f"trajectory ({len(results)} runs)"),
+        Line2D([], [], color=ZONE_COLOUR, linestyle=(0, (4, 2.5)), label="intersection zone"),
+        Line2D([], [], color=PURPOSE_COLOUR, linestyle=(0, (3, 2)), marker=">",
+               label="driving purpose (not follow)"),
+        Line2D([], [], color=CRASH_COLOUR, linestyle="none", marker="x",
+               label=f"crash ({n_crash})"),
+    ]
+    ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
+    if title is not None:
+        ax.set_title(title)
+    return ax
+
+
+def _draw_purposes(ax: Axes, traj: np.ndarray, purposes: np.ndarray) -> None:
+    """Green dashes where the purpose is not follow, an arrow where each one starts."""
+    if purposes.size == 0:
+        return
+    on = purposes != DrivingPurpose.FOLLOW
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(np.int8), [0]])))
+    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+        seg = traj[start:stop]
+        if len(seg) > 1:
+            ax.plot(seg[:, 0], seg[:, 1], color=PURPOSE_COLOUR, lw=1.4,
+                    linestyle=(0, (3, 2)), zorder=7, gid="purpose")
+        x, y, yaw = seg[0]
+        angle = yaw + _TURN_RAD.get(DrivingPurpose(int(purposes[start])), 0.0)
+        ax.annotate("", xy=(x + PURPOSE_ARROW_M * math.cos(angle),
+                            y + PURPOSE_ARROW_M * math.sin(angle)), xytext=(x, y),
+                    arrowprops={"arrowstyle": "-|>", "color": PURPOSE_COLOUR, "lw": 1.4,
+                                "mutation_scale": 9}, zorder=7, gid="purpose_arrow")
+
+
+def save_trajectory_figure(scene: Scene, results: Sequence[EpisodeResult],
+                           path: str | os.PathLike[str], *, dpi: float = 150,
+                           title: str | None = None) -> Path:
+    """Write :func:`plot_trajectories` as ``path`` (PNG), atomically; return the path."""
+    path = Path(path)
+    ax = plot_trajectories(scene, results, title=title)
+    ax.figure.tight_layout()
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
+    try:
+        ax.figure.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+# --------------------------------------------------------------------------- report.md
+def _num(v: Any, fmt: str = ".2f", unit: str = "") -> str:
+    if v is None:
+        return "n/a"
+    return f"{v:{fmt}}{unit}"
+
+
+def _pct(v: float | None) -> str:
+    return "n/a" if v is None else f"{100.0 * v:.1f} %"
+
+
+def metrics_table(report: Mapping[str, Any]) -> list[str]:
+    """The metrics of one report as the lines of a markdown table."""
+    n = report["runs"]
+    rows = [
+        ("runs", str(n)),
+        ("successes", f"{report['successes']} ({_pct(report['success_rate'])})"),
+        ("crashes", f"{report['crashes']} ({_pct(report['crash_rate'])}; "
+                    f"{_num(100.0 * report['crash_rate'], '.1f')} per 100 runs)"),
+        ("timeouts", f"{report['timeouts']} ({_pct(report['timeout_rate'])})"),
+        ("crashes by kind", ", ".join(f"{k} {v}" for k, v in
+                                      report["crashes_by_kind"].items()) or "none"),
+        ("route completion (mean)", _pct(report["route_completion"])),
+        ("distance driven", _num(report["distance_km"], ".2f", " km")),
+        ("km per crash", _num(report["km_per_crash"], ".2f", " km")),
+        ("mean abs lateral error", _num(report["mean_abs_lateral_error_m"], ".2f", " m")),
+        ("min clearance to obstacles", _num(report["min_clearance_m"], ".2f", " m")),
+        ("min clearance to the edge", _num(report["min_edge_clearance_m"], ".2f", " m")),
+        ("steering smoothness", _num(report.get("steering_smoothness"), ".1f", " deg/s")),
+        ("mean duration", _num(report["mean_duration_s"], ".1f", " s")),
+    ]
+    return ["| metric | value |", "|---|---|", *[f"| {k} | {v} |" for k, v in rows]]
+
+
+def evaluation_markdown(report: Mapping[str, Any], *, figure: str | None = FIGURE_NAME) -> str:
+    """The text of ``report.md`` for an evaluation report (``figure``: a relative link)."""
+    ckpt = report.get("checkpoint") or {}
+    who = report["driver"] + (f" ({ckpt.get('path') or ckpt.get('checkpoint')})"
+                              if ckpt else "")
+    lines = [f"# Evaluation: {report['scene']}, {who}", "",
+             f"{report['runs']} closed-loop runs (seed {report['seed']}, perturbed starts, "
+             f"random routes of {report['config']['sim']['route_length_m']:g} m).", ""]
+    lines += metrics_table(report)
+    if figure:
+        lines += ["", f"![trajectories: red, purposes: green, zones: blue, crashes: x]"
+                      f"({figure})"]
+    crashed = [r for r in report["per_run"] if r["outcome"] == "crash"]
+    if crashed:
+        lines += ["", "## Crashes", "", "| run | start | into | kind | x [m] | y [m] | "
+                  "after [s] | distance [m] |", "|---|---|---|---|---|---|---|---|"]
+        for r in crashed:
+            c = r["crash"] or {}
+            lines.append(f"| {r['run_id']} | {r['start']} | {c.get('obstacle_id') or '-'} | "
+                         f"{c.get('obstacle_kind') or c.get('kind')} | {_num(c.get('x'))} | "
+                         f"{_num(c.get('y'))} | {_num(c.get('time_s'), '.1f')} | "
+                         f"{_num(r['distance_m'], '.1f')} |")
+    lines += ["", "## Made by", ""]
+    if ckpt:
+        for key in sorted(ckpt):
+            lines.append(f"- checkpoint {key}: `{ckpt[key]}`")
+    runtime = report["config"].get("driver")
+    if report["driver"] == "policy" and runtime:
+        lines.append("- runtime: " + ", ".join(f"{k} {v}" for k, v in runtime.items()))
+    cv = report.get("code_version") or {}
+    lines += [f"- code: cildrive {cv.get('cildrive')}, commit {cv.get('git_commit') or 'n/a'}",
+              f"- scene source: `{report.get('scene_source')}`; seed {report['seed']}; "
+              f"created {report.get('created_utc')}; wall time "
+              f"{_num(report.get('wall_time_s'), '.1f', ' s')}",
+              "- every number and each run's outcome: `report.json` beside this file", ""]
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------- summary page
+ReportSource = Mapping[str, Any] | str | os.PathLike[str] | None
+
+
+@dataclass(frozen=True, kw_only=True)
+class SummaryRow:
+    """One scene of a summary: the policy's and the expert's evaluation of it.
+
+    ``policy`` and ``expert`` are a report dict (as :func:`cildrive.evaluate.evaluate`
+    returns it), the path of a ``report.json``, or the folder holding one; ``None``
+    leaves that column empty. ``paper_crashes_per_100`` defaults to
+    :data:`PAPER_CRASHES_PER_100` for the scene (empty where the paper has no number).
+    """
+
+    scene: str
+    policy: ReportSource = None
+    expert: ReportSource = None
+    paper_crashes_per_100: float | None = None
+
+    def __post_init__(self) -> None:
+        from cildrive.errors import ConfigError
+
+        if not isinstance(self.scene, str) or not self.scene:
+            raise ConfigError(f"summary row: scene must be a name, got {self.scene!r}")
+        for key in ("policy", "expert"):
+            v = getattr(self, key)
+            if v is not None and not isinstance(v, Mapping | str | os.PathLike):
+                raise ConfigError(f"summary row {self.scene}: {key} must be a report, a "
+                                  f"report.json path or its folder, got {type(v).__name__}")
+
+
+def _load(src: ReportSource) -> tuple[dict[str, Any] | None, Path | None]:
+    """(report, its folder or None) from a report source."""
+    import json
+
+    from cildrive.errors import CildriveError
+
+    if src is None:
+        return None, None
+    if isinstance(src, Mapping):
+        return dict(src), None
+    path = Path(src)
+    if path.is_dir():
+        path = path / "report.json"
+    try:
+        return json.loads(path.read_text(encoding="utf-8")), path.parent
+    except (OSError, ValueError) as exc:
+        raise CildriveError(f"{path}: cannot read an evaluation report ({exc})") from None
+
+
+def _per100(rep: Mapping[str, Any] | None) -> str:
+    return "" if rep is None else f"{100.0 * rep['crashes'] / max(rep['runs'], 1):.1f}"
+
+
+def _rel(base: Path, folder: Path | None, name: str) -> str | None:
+    """``folder / name`` relative to ``base`` where it exists, else None."""
+    if folder is None or not (folder / name).exists():
+        return None
+    return Path(os.path.relpath(folder / name, base)).as_posix()
+
+
+def summary_markdown(rows: Sequence[SummaryRow], *, base_dir: str | os.PathLike[str] = ".",
+                     title: str = "Results", notes: Sequence[str] = ()) -> str:
+    """The text of a summary page; links are relative to ``base_dir``."""
+    base = Path(base_dir)
+    lines = [f"# {title}", "",
+             "| scene | runs (policy / expert) | policy crashes per 100 runs | expert crashes "
+             "per 100 runs | paper crashes per 100 runs | policy success | policy route "
+             "completion | policy steering smoothness [deg/s] | reports |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    figures: list[str] = []
+    for row in rows:
+        pol, pol_dir = _load(row.policy)
+        exp, exp_dir = _load(row.expert)
+        paper = (row.paper_crashes_per_100 if row.paper_crashes_per_100 is not None
+                 else PAPER_CRASHES_PER_100.get(row.scene))
+        runs = " / ".join(str(r["runs"]) if r else "-" for r in (pol, exp))
+        links = " ".join(f"[{who}]({rel})" for who, rel in (
+            ("policy", _rel(base, pol_dir, "report.md")),
+            ("expert", _rel(base, exp_dir, "report.md"))) if rel)
+        lines.append(
+            f"| {row.scene} | {runs} | {_per100(pol)} | {_per100(exp)} | "
+            f"{'' if paper is None else f'{paper:.0f}'} | "
+            f"{_pct(pol['success_rate']) if pol else ''} | "
+            f"{_pct(pol['route_completion']) if pol else ''} | "
+            f"{_num(pol.get('steering_smoothness'), '.1f') if pol else ''} | {links} |")
+        for who, folder in (("policy", pol_dir), ("expert", exp_dir)):
+            fig = _rel(base, folder, FIGURE_NAME)
+            if fig:
+                figures += ["", f"### {row.scene}: {who}", "",
+                            f"![{row.scene}, {who}: trajectories]({fig})"]
+    lines += ["", "Crashes per 100 runs is 100 x crashes / runs; the paper reports about 35 "
+              "crashes in 100 runs in the parking lot and none on the narrow track."]
+    lines += [*["", *notes]] if notes else []
+    return "\n".join([*lines, *figures, ""])
+
+
+def write_summary_report(out_md: str | os.PathLike[str], rows: Sequence[SummaryRow], *,
+                         title: str = "Results", notes: Sequence[str] = ()) -> Path:
+    """Write a markdown page comparing evaluations, one :class:`SummaryRow` per scene.
+
+    The headline table has, per scene: the runs of each evaluation, crashes per 100 runs
+    of the policy, of the expert and in the paper, and the policy's success rate, route
+    completion and steering smoothness, with links to each evaluation's ``report.md``;
+    below it, ``notes`` (markdown paragraphs) and each evaluation's figure, linked
+    relative to ``out_md``'s folder (only for rows given as paths). Written atomically;
+    returns the path. Raises :class:`cildrive.errors.CildriveError` for an unreadable
+    report.
+    """
+    out = Path(out_md)
+    text = summary_markdown(rows, base_dir=out.parent, title=title, notes=notes)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
