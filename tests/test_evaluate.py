@@ -106,3 +106,72 @@ def test_the_expert_is_good_on_the_built_in_scenes(scene: str) -> None:
     m = metrics(results)
     assert m["crashes"] <= 1, [r.crash for r in results if r.crash]
     assert m["timeouts"] == 0
+
+
+# ------------------------------------------------------------------ learned policies
+class FakePredictor:
+    """A predictor that steers straight and remembers the images it saw."""
+
+    camera_hw = (16, 48)
+
+    def __init__(self) -> None:
+        self.info = {"checkpoint": "fake.pt", "epoch": 3}
+        self.shapes: set[tuple[int, ...]] = set()
+        self.brightness: list[float] = []
+
+    def predict(self, images: np.ndarray, purposes: np.ndarray,
+                speeds_mps: np.ndarray) -> np.ndarray:
+        self.shapes.add(images.shape[1:])
+        self.brightness.append(float(images.mean()))
+        return np.zeros(len(images))
+
+
+def test_a_learned_policy_is_evaluated_with_its_camera_and_reported(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from matplotlib.image import imread
+
+    from cildrive.evaluate import evaluate
+    from cildrive.policy.runtime import RuntimeConfig
+    from cildrive.sim.scene_io import dump_scene
+    from cildrive.sim.testing import corridor
+
+    scene = dump_scene(corridor(wall_at_m=15.0), tmp_path / "corridor.yaml")
+    pred = FakePredictor()
+    report, path = evaluate(str(scene), predictor=pred, runs=3, seed=1, out_dir=tmp_path / "ev",
+                            batch_size=2, runtime_config=RuntimeConfig(filter_cutoff_hz=1.0),
+                            sim_overrides={"route_length_m": 25.0}, progress=False)
+    assert pred.shapes == {(16, 48, 3)} and min(pred.brightness) > 0  # rendered, its size
+    assert report["driver"] == "policy" and report["checkpoint"] == pred.info
+    assert report["config"]["driver"]["filter_cutoff_hz"] == 1.0
+    assert report["config"]["sim"]["render"] is True
+    assert report["config"]["sim"]["camera"]["width"] == 48
+    # Straight on into the wall across the road, every time.
+    assert (report["runs"], report["crashes"], report["crash_rate"]) == (3, 3, 1.0)
+    assert {r["crash"]["obstacle_id"] for r in report["per_run"]} == {"wall"}
+    assert all(r["seed"] == 1 and r["distance_m"] > 5 and r["duration_s"] > 1
+               for r in report["per_run"])
+    assert report["steering_smoothness"] >= 0.0
+    assert all("steering_smoothness" in r for r in report["per_run"])
+    saved = json.loads(path.read_text())
+    assert saved["files"] == {"markdown": "report.md", "figure": "trajectories.png"}
+    md = (path.parent / "report.md").read_text()
+    assert "| crashes | 3 (100.0 %; 100.0 per 100 runs) |" in md and "fake.pt" in md
+    assert imread(path.parent / "trajectories.png").shape[2] in (3, 4)
+
+
+def test_cli_evaluate_with_a_bad_checkpoint_is_one_line_and_exit_2(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    base = ["evaluate", "--scene", "narrow_track", "--runs", "1", "--no-progress"]
+    missing = tmp_path / "nope.pt"
+    assert main([*base, "--checkpoint", str(missing), "--out", str(tmp_path / "a")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"cildrive: error: {missing}: no such file"
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint")
+    assert main([*base, "--checkpoint", str(garbage), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"cildrive: error: {garbage}: ") and len(err.splitlines()) == 1
+    assert main([*base, "--checkpoint", str(garbage), "--driver", "expert",
+                 "--out", str(tmp_path / "c")]) == 2
+    assert "exclude each other" in capsys.readouterr().err
+    assert main([*base, "--filter-cutoff-hz", "1", "--out", str(tmp_path / "d")]) == 2
+    assert "--checkpoint" in capsys.readouterr().err
+    assert not any((tmp_path / d).exists() for d in "abcd")

@@ -70,6 +70,7 @@ class MapInset:
         canvas = FigureCanvasAgg(fig)
         ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
         plot_scene(scene, ax, show_starts=False, margin_m=2.0)
+        ax.set_title("")
         ax.set_axis_off()  # which hides the off-road ground too: paint the figure with it
         fig.set_facecolor(ax.get_facecolor())
         canvas.draw()
@@ -230,8 +231,9 @@ def describe(result: EpisodeResult) -> str:
     head = f"run {result.run_id} from {result.start}: {result.outcome}"
     if result.outcome == "crash" and result.crash:
         c = result.crash
-        what = c.get("obstacle_id") or c.get("kind")
-        return (f"{head} into {what} at ({c['x']:.1f}, {c['y']:.1f}) after "
+        what = (f"into {c['obstacle_id']} ({c['obstacle_kind']})" if c.get("obstacle_id")
+                else "off the drivable area")
+        return (f"{head} {what} at ({c['x']:.1f}, {c['y']:.1f}) after "
                 f"{result.duration_s:.1f} s, {result.distance_m:.1f} m")
     return (f"{head} after {result.duration_s:.1f} s, {result.distance_m:.1f} m, route "
             f"completion {100 * result.route_completion:.0f} %")

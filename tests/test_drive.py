@@ -1,0 +1,100 @@
+"""Watching one run: the video has one frame per step (and a held last one), shows a crash,
+repeats run R of an evaluation, and the CLI reports bad input in one line."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cildrive.cli import main
+from cildrive.drive import FPS, HOLD_S, drive
+from cildrive.evaluate import evaluate
+
+HOLD = round(HOLD_S * FPS)
+
+
+class Straight:
+    """A fake predictor: always straight on."""
+
+    camera_hw = (20, 60)
+    info = {"checkpoint": "fake.pt"}  # noqa: RUF012
+
+    def predict(self, images: np.ndarray, purposes: np.ndarray,
+                speeds_mps: np.ndarray) -> np.ndarray:
+        return np.zeros(len(images))
+
+
+def test_the_expert_video_is_run_r_of_the_evaluation(tmp_path: Path) -> None:
+    from PIL import Image
+
+    overrides = {"route_length_m": 20.0}
+    summary = drive("narrow_track", tmp_path / "run.gif", seed=5, run=1, scale=1,
+                    sim_overrides=overrides)
+    report, _ = evaluate("narrow_track", runs=2, seed=5, out_dir=tmp_path / "ev",
+                         sim_overrides=overrides, progress=False)
+    theirs = report["per_run"][1]
+    assert summary["run"] == {k: v for k, v in theirs.items() if k != "steering_smoothness"}
+    assert summary["description"].startswith(f"run 1 from {theirs['start']}: success")
+    assert summary["frames"] == theirs["steps"]
+    with Image.open(tmp_path / "run.gif") as gif:
+        assert gif.size == (360, 120 + 200)  # the camera above the map and the text
+        durations = []
+        for k in range(gif.n_frames):
+            gif.seek(k)
+            durations.append(gif.info["duration"])
+    # Real time, with the last frame held (Pillow merges the held copies into one frame).
+    assert sum(durations) == pytest.approx((summary["frames"] + HOLD) * 1000 / FPS, abs=1)
+    assert durations[-1] >= HOLD * 1000 / FPS
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
+
+
+def test_a_policy_video_shows_the_crash(tmp_path: Path) -> None:
+    import imageio_ffmpeg
+
+    from cildrive.sim.scene_io import dump_scene
+    from cildrive.sim.testing import corridor
+
+    scene = dump_scene(corridor(wall_at_m=12.0), tmp_path / "corridor.yaml")
+    out = tmp_path / "run.mp4"
+    summary = drive(str(scene), out, predictor=Straight(), scale=4,
+                    sim_overrides={"route_length_m": 25.0})
+    assert summary["run"]["outcome"] == "crash" and "into wall" in summary["description"]
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    w, h = meta["size"]
+    assert (w, h) == (240, 80 + 200)
+    frames = [np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader]
+    assert len(frames) == summary["frames"] + HOLD
+    first, last = frames[0], frames[-1]
+
+    def red_border(f: np.ndarray) -> bool:  # the top edge of the camera view
+        r, g, b = (f[1, 20:220].astype(int)[:, c].mean() for c in range(3))
+        return r > 180 and g < 90 and b < 90
+
+    assert red_border(last) and not red_border(first)
+
+
+def test_cli_drive_reports_bad_input_in_one_line(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    base = ["drive", "--scene", "narrow_track", "--route-length", "10"]
+    assert main([*base, "-o", str(tmp_path / "run.avi")]) == 2
+    assert "unknown video type" in capsys.readouterr().err
+    assert main([*base, "-o", str(tmp_path / "run.gif"), "--checkpoint",
+                 str(tmp_path / "no.pt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.endswith("no.pt: no such file") and len(err.splitlines()) == 1
+    (tmp_path / "old.gif").write_bytes(b"x")
+    assert main([*base, "-o", str(tmp_path / "old.gif")]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main([*base, "-o", str(tmp_path / "neg.gif"), "--run", "-1"]) == 2
+    assert not (tmp_path / "run.avi").exists() and not (tmp_path / "run.gif").exists()
+
+
+def test_cli_drive_writes_and_says_so(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "run.gif"
+    assert main(["drive", "--driver", "expert", "--scene", "narrow_track", "--route-length",
+                 "8", "--scale", "1", "-o", str(out)]) == 0
+    printed = capsys.readouterr().out.strip()
+    assert printed.startswith(f"wrote {out} (") and "run 0 from" in printed
+    assert out.stat().st_size > 1000
