@@ -8,6 +8,12 @@ median of ``repeats`` timed runs after a warm-up. The expert's own time is measu
 (``driver_ms_per_step``) and left out of ``fps``, which is the env's. It also times the two
 halves of a step apart (physics with collisions, and rendering with read-back) so that a
 shortfall can be located.
+
+``bench train`` (:func:`bench_train`) times the real training step
+(:class:`cildrive.train.Stepper`: autocast by the config's precision, loss, backward,
+Adam) on synthetic batches at the config's input and batch size, and the runtime's
+inference path at batch 1 (:class:`cildrive.policy.predictor.Predictor`: resize of a
+camera frame, the network in eval mode, decoding).
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -145,4 +152,98 @@ def bench_collect(
         "frames_per_s_runs": rates,
         "bytes_per_frame": statistics.median(sizes),
         "cpus": os.cpu_count(),
+    }
+
+
+def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[str] = (),
+                steps: int = 10, repeats: int = 5, warmup: int = 2, infer_frames: int = 20,
+                camera_hw: tuple[int, int] = (120, 360)) -> dict[str, Any]:
+    """Training images per second and inference latency of a config, untrained weights.
+
+    ``warmup`` untimed steps, then ``repeats`` timed runs of ``steps`` training steps on
+    one seeded synthetic batch (``optim.batch_size`` images at the input size, purposes
+    and labels drawn uniformly); ``train_images_per_s`` is the median run. Then
+    ``infer_ms_per_frame``: the median over ``infer_frames`` single-frame predictions
+    (after three untimed ones) of a ``camera_hw`` camera frame through ``Predictor`` on
+    the same weights, which runs in fp32 as the runtime does.
+    """
+    import torch
+
+    from cildrive.config import load_config
+    from cildrive.errors import ConfigError
+    from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
+    from cildrive.policy.predictor import Predictor
+    from cildrive.purposes import PURPOSE_ORDER
+    from cildrive.train import Stepper, cpu_has_bf16, pick_device
+
+    for name, value, low in (("steps", steps, 1), ("repeats", repeats, 1),
+                             ("warmup", warmup, 0), ("infer_frames", infer_frames, 1)):
+        if value < low:
+            raise ConfigError(f"--{name.replace('_', '-')}: must be at least {low}, got {value}")
+    cfg = load_config(config, overrides)
+    if cfg.train.threads:
+        torch.set_num_threads(cfg.train.threads)
+    device = pick_device(cfg.train.device)
+    torch.manual_seed(cfg.train.seed)
+    m, b = cfg.model, cfg.optim.batch_size
+    model = BranchedPolicy(m).to(device)
+    stepper = Stepper(model, cfg, device, steps_per_epoch=warmup + steps * repeats)
+    gen = torch.Generator().manual_seed(cfg.train.seed)
+    batch = {
+        "image": torch.randint(0, 256, (b, 3, m.input_height, m.input_width), generator=gen,
+                               dtype=torch.uint8),
+        "branch": torch.randint(0, len(PURPOSE_ORDER), (b,), generator=gen),
+        "label": torch.randint(0, m.num_classes, (b,), generator=gen),
+        "speed": torch.rand(b, generator=gen) * 6.0,
+    }
+    batch = {k: v.to(device) for k, v in batch.items()}
+    for _ in range(warmup):
+        stepper.step(batch)  # returns the loss as a float: waits for the device
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            stepper.step(batch)
+        rates.append(b * steps / (time.perf_counter() - t0))
+    precision = {torch.bfloat16: "bf16", None: "fp32"}.get(stepper.dtype, str(stepper.dtype))
+    parameters = sum(p.numel() for p in model.parameters())
+    state = {k: v.cpu() for k, v in model.state_dict().items()}
+    del stepper, batch, model
+
+    predictor = Predictor({"config": cfg.to_dict(), "model": state,
+                           "branch_of_purpose": dict(BRANCH_OF_PURPOSE),
+                           "camera_hw": list(camera_hw)}, file="<bench>", device=str(device))
+    rng = np.random.default_rng(cfg.train.seed)
+    frame = rng.integers(0, 256, (1, *camera_hw, 3), dtype=np.uint8)
+    purpose, speed = np.zeros(1, dtype=np.int64), np.full(1, 3.0)
+    latencies = []
+    for k in range(3 + infer_frames):
+        t0 = time.perf_counter()
+        predictor.predict(frame, purpose, speed)  # returns numpy: waits for the device
+        if k >= 3:
+            latencies.append(1e3 * (time.perf_counter() - t0))
+    return {
+        "benchmark": "train",
+        "config": cfg.name,
+        "overrides": list(overrides),
+        "backbone": m.backbone,
+        "branching": m.branching.value,
+        "parameters": parameters,
+        "input": f"{m.input_height} x {m.input_width}",
+        "precision": precision,
+        "batch_size": b,
+        "steps": steps,
+        "repeats": repeats,
+        "warmup": warmup,
+        "train_images_per_s": statistics.median(rates),
+        "train_images_per_s_runs": rates,
+        "infer_ms_per_frame": statistics.median(latencies),
+        "infer_camera_hw": list(camera_hw),
+        "infer_precision": "fp32",
+        "device": str(device),
+        "threads": torch.get_num_threads(),
+        "cpu_bf16": cpu_has_bf16(),
+        "torch": torch.__version__,
+        "cpus": os.cpu_count(),
+        "machine": platform.machine(),
     }

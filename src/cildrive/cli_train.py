@@ -43,7 +43,8 @@ def cmd_bench_train(args: argparse.Namespace) -> int:
     from cildrive.bench import bench_train
 
     result: dict[str, Any] = bench_train(args.config, overrides=args.set or (),
-                                         steps=args.steps, repeats=args.repeats)
+                                         steps=args.steps, repeats=args.repeats,
+                                         warmup=args.warmup)
     if args.json:
         print(json.dumps(result, indent=2))
     else:
@@ -83,5 +84,6 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--set", action="append", metavar="KEY=VALUE")
     q.add_argument("--steps", type=int, default=10, help="timed training steps per repeat")
     q.add_argument("--repeats", type=int, default=5, help="timed runs; the median is reported")
+    q.add_argument("--warmup", type=int, default=2, help="untimed training steps first")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=cmd_bench_train)
