@@ -1,0 +1,124 @@
+"""The evaluation side of the command line: ``evaluate`` and ``drive``.
+
+Kept apart from :mod:`cildrive.cli` (as :mod:`cildrive.cli_train` is) to keep both
+modules small; the heavy modules are still imported inside the commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from cildrive.errors import CildriveError
+
+EVAL_DRIVERS = ("expert",)  # by name; the learned policy comes with --checkpoint
+
+
+def _sim_overrides(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
+    return {key: value for key, value in (
+        ("route_length_m", args.route_length),
+        ("start_lateral_noise_m", getattr(args, "start_lateral_noise", None)),
+        ("start_yaw_noise_rad", getattr(args, "start_yaw_noise", None))) if value is not None}
+
+
+def _runtime_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+    """The policy's RuntimeConfig from the options (None: the defaults)."""
+    if args.filter_cutoff_hz is None:
+        return None
+    from cildrive.policy.runtime import RuntimeConfig
+
+    return RuntimeConfig(filter_cutoff_hz=args.filter_cutoff_hz)
+
+
+def _check_driver_choice(args: argparse.Namespace) -> None:
+    if args.driver is not None and args.checkpoint is not None:
+        raise CildriveError(f"{args.command}: --driver and --checkpoint exclude each other "
+                            f"(a checkpoint is driven by the learned policy)")
+    if args.checkpoint is None and args.filter_cutoff_hz is not None:
+        raise CildriveError(f"{args.command}: --filter-cutoff-hz applies to a learned "
+                            f"policy (--checkpoint)")
+
+
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from cildrive.evaluate import evaluate, format_summary
+
+    _check_driver_choice(args)
+    report, path = evaluate(args.scene, driver=args.driver, checkpoint=args.checkpoint,
+                            runtime_config=_runtime_config(args), device=args.device,
+                            runs=args.runs, seed=args.seed, out_dir=args.out,
+                            batch_size=args.batch_size, render=args.render, force=args.force,
+                            sim_overrides=_sim_overrides(args),
+                            progress=not args.no_progress)
+    files = [path.parent / report["files"][k] for k in ("markdown", "figure")]
+    if args.json:
+        skip = ("per_run", "config", "scene_definition")
+        print(json.dumps({**{k: v for k, v in report.items() if k not in skip},
+                          "report": str(path), "written": [str(f) for f in files]}))
+    else:
+        print(format_summary(report))
+        for f in (path, *files):
+            print(f"wrote {f}")
+    return 0
+
+
+def cmd_drive(args: argparse.Namespace) -> int:
+    from cildrive.drive import drive
+
+    _check_driver_choice(args)
+    from cildrive.cli import _out_path
+
+    out = _out_path(args.output, args.force)
+    summary = drive(args.scene, out, driver=args.driver, checkpoint=args.checkpoint,
+                    runtime_config=_runtime_config(args), device=args.device, seed=args.seed,
+                    run=args.run, sim_overrides=_sim_overrides(args), scale=args.scale)
+    print(f"wrote {out} ({summary['frames']} frames; {summary['description']})")
+    return 0
+
+
+def _driver_options(q: argparse.ArgumentParser) -> None:
+    """Who drives, where, and the learned policy's runtime: shared by evaluate and drive."""
+    q.add_argument("--checkpoint", default=None, metavar="C",
+                   help="drive the learned policy of this checkpoint")
+    q.add_argument("--driver", choices=EVAL_DRIVERS, default=None,
+                   help="drive a built-in driver instead (default without --checkpoint: "
+                        "expert)")
+    q.add_argument("--scene", required=True, help="built-in name or scene YAML path")
+    q.add_argument("--filter-cutoff-hz", type=float, default=None, metavar="HZ",
+                   help="the policy's steering low-pass cut-off (default 2; 0: no filter)")
+    q.add_argument("--device", default="cpu", help="where the policy runs (cpu, cuda, ...)")
+    q.add_argument("--route-length", type=float, default=None, metavar="M",
+                   help="route length [m] (default 150)")
+
+
+def add_commands(sub: Any) -> None:
+    """Add ``evaluate`` and ``drive`` to the subcommands ``sub``."""
+    q = sub.add_parser("evaluate", help="closed-loop runs of a driver; writes DIR/report.json, "
+                       "report.md and a trajectory figure")
+    _driver_options(q)
+    q.add_argument("--runs", type=int, default=100, help="seeded episodes")
+    q.add_argument("--seed", type=int, default=0, help="root seed of all runs")
+    q.add_argument("--out", required=True, metavar="DIR", help="folder for the report files")
+    q.add_argument("--batch-size", type=int, default=16, help="vehicles driven together")
+    q.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
+                   help="render the camera (default: only for drivers that look at it, "
+                        "so not for the expert)")
+    q.add_argument("--start-lateral-noise", type=float, default=None, metavar="M",
+                   help="std of the start's sideways offset [m] (default 0.3)")
+    q.add_argument("--start-yaw-noise", type=float, default=None, metavar="RAD",
+                   help="std of the start's heading offset [rad] (default 0.05)")
+    q.add_argument("--force", action="store_true", help="overwrite an existing report")
+    q.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
+    q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_evaluate)
+
+    q = sub.add_parser("drive", help="record one run as .mp4 or .gif: camera, map inset, "
+                       "purpose and steering")
+    _driver_options(q)
+    q.add_argument("-o", "--output", required=True, help="the .mp4 or .gif to write")
+    q.add_argument("--seed", type=int, default=0,
+                   help="root seed, as for evaluate: run R here is run R there")
+    q.add_argument("--run", type=int, default=0, help="which run of that seed (from 0)")
+    q.add_argument("--scale", type=int, default=2, help="camera image magnification")
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
+    q.set_defaults(func=cmd_drive)
