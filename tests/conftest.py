@@ -1,0 +1,47 @@
+"""Shared fixtures: a tiny dataset recorded once by the real collector, and a tiny trained
+run, so that training, checkpoint and export tests run in seconds on two cores."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+# A config small enough for tests: the cpu config's network (timm's test_resnet, heads)
+# at 16 x 48 px, batches of 32, one epoch, no warm-up.
+TINY_SET: tuple[str, ...] = (
+    "model.input_height=16", "model.input_width=48", "optim.batch_size=32",
+    "optim.epochs=1", "optim.warmup_steps=0", "train.eval_batch_size=64",
+)
+
+
+def tiny_set_args() -> list[str]:
+    """``TINY_SET`` as command-line options (``--set K=V`` each)."""
+    return [arg for item in TINY_SET for arg in ("--set", item)]
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Three expert episodes (about 320 frames, 96 x 32 camera) through a junction."""
+    from cildrive.collect import CollectRequest, collect
+    from cildrive.sim.scene_io import dump_scene
+    from cildrive.sim.testing import junction
+
+    folder = tmp_path_factory.mktemp("tiny_data")
+    scene = dump_scene(junction(), folder / "junction.yaml")
+    out = folder / "tiny.h5"
+    collect(CollectRequest(scenes=(str(scene),), episodes=3, seed=0, out=str(out),
+                           route_length_m=40.0, width=96, height=32, progress=False))
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The folder of a one-epoch training run on ``tiny_dataset`` (read it, never write)."""
+    from cildrive.config import load_config
+    from cildrive.train import train
+
+    out = tmp_path_factory.mktemp("tiny_run") / "run"
+    train([tiny_dataset], load_config("cpu", TINY_SET), out, progress=False,
+          say=lambda _line: None)
+    return out
