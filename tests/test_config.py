@@ -9,6 +9,7 @@ import pytest
 
 from cildrive.cli import main
 from cildrive.config import (
+    CONFIG_DIR,
     Balance,
     Branching,
     Decode,
@@ -101,7 +102,7 @@ def test_a_bad_value_names_the_file_and_the_key(override: str, key: str, reason:
     with pytest.raises(ConfigError) as err:
         load_config("cpu", [override])
     text = str(err.value)
-    assert text.startswith(str(Path("configs") / "cpu.yaml") + ": "), text
+    assert text.startswith(f"{CONFIG_DIR / 'cpu.yaml'}: "), text
     assert f": {key}: " in text, text
     assert reason in text, text
 
