@@ -1,0 +1,137 @@
+"""Checkpoints: save then load gives the same network, plain ``weights_only`` loading, and
+clear errors for files of another format version or no checkpoint at all."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from cildrive.cli import main
+from cildrive.config import load_config
+from cildrive.data.reader import Dataset
+from cildrive.errors import CheckpointError
+from cildrive.policy.bins import SteeringBins
+from cildrive.policy.checkpoint import (
+    FORMAT_VERSION,
+    load_checkpoint,
+    model_from_checkpoint,
+    save_checkpoint,
+)
+from cildrive.policy.network import BranchedPolicy
+from cildrive.policy.predictor import load_predictor
+from cildrive.policy.preprocess import resize_images
+from cildrive.purposes import PURPOSE_ORDER
+from conftest import TINY_SET
+
+
+def frames(path: Path, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
+    with Dataset(path) as ds:
+        f = ds.frames(0)
+    return f["image"][:n], f["purpose"][:n].astype(np.int64)
+
+
+def test_save_then_load_gives_identical_outputs(tmp_path: Path) -> None:
+    cfg = load_config("cpu", [*TINY_SET, "model.branching=networks"])
+    torch.manual_seed(3)
+    model = BranchedPolicy(cfg.model).eval()
+    bins = SteeringBins()
+    path = save_checkpoint(tmp_path / "c.pt", {"config": cfg.to_dict(), "epoch": 1,
+                                               "model": model.state_dict(),
+                                               "steering_bins": bins.to_dict()})
+    assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]  # no temporary file left
+    loaded, cfg2, bins2 = model_from_checkpoint(load_checkpoint(path))
+    assert cfg2 == cfg and bins2 == bins and not loaded.training
+    x = torch.randint(0, 256, (4, 3, 16, 48), dtype=torch.uint8)
+    branch = torch.tensor([0, 1, 2, 3])
+    with torch.no_grad():
+        assert torch.equal(model(x, branch)["logits"], loaded(x, branch)["logits"])
+    for key, value in model.state_dict().items():
+        assert torch.equal(value, loaded.state_dict()[key]), key
+
+
+def test_a_trained_checkpoint_loads_with_weights_only_and_describes_itself(
+        tiny_run: Path) -> None:
+    ck = torch.load(tiny_run / "last.pt", map_location="cpu", weights_only=True)
+    assert ck["format"] == "cildrive-checkpoint" and ck["format_version"] == FORMAT_VERSION
+    assert ck["purpose_order"] == list(PURPOSE_ORDER)
+    assert ck["branch_of_purpose"] == {name: i for i, name in enumerate(PURPOSE_ORDER)}
+    assert ck["steering_bins"] == {"num_classes": 30, "max_steer_wheel_deg": 540.0,
+                                   "width_deg": 36.0}
+    assert ck["config"] == load_config("cpu", TINY_SET).to_dict()
+    assert ck["epoch"] == 1 and ck["camera_hw"] == [32, 96]
+    assert set(ck["code_version"]) == {"cildrive", "git_commit"}
+    for key in ("model", "optimizer", "scheduler", "metrics", "history", "best_metric"):
+        assert key in ck, key
+    assert "val_top1" in ck["metrics"] and len(ck["history"]) == 1
+    weights = torch.load(tiny_run / "epoch_001.pt", weights_only=True)
+    assert "optimizer" not in weights
+    assert all(torch.equal(weights["model"][k], v) for k, v in ck["model"].items())
+
+
+def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
+                                                        tiny_dataset: Path) -> None:
+    pred = load_predictor(tiny_run / "best.pt")
+    assert pred.camera_hw == (32, 96) and pred.input_hw == (16, 48)
+    images, purposes = frames(tiny_dataset)
+    model, cfg, bins = model_from_checkpoint(load_checkpoint(tiny_run / "best.pt"))
+    with torch.no_grad():
+        logits = model(resize_images(images, 16, 48), torch.as_tensor(purposes))["logits"]
+    torch.testing.assert_close(pred.logits(images, purposes), logits)
+    angles = pred.predict(images, purposes)
+    np.testing.assert_allclose(angles, bins.decode(logits, cfg.model.decode).numpy(),
+                               atol=1e-4)
+
+
+def rewrite(src: Path, dst: Path, **changes: object) -> Path:
+    ck = torch.load(src, weights_only=True)
+    ck.update(changes)
+    for key in [k for k, v in changes.items() if v is None]:
+        del ck[key]
+    torch.save(ck, dst)
+    return dst
+
+
+def test_another_format_version_is_refused_clearly(tiny_run: Path, tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture) -> None:
+    old = rewrite(tiny_run / "best.pt", tmp_path / "old.pt", format_version=FORMAT_VERSION + 1)
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint(old)
+    assert err.value.file == str(old) and err.value.key == "format_version"
+    assert f"format version {FORMAT_VERSION + 1}" in str(err.value)
+    assert f"reads version {FORMAT_VERSION}" in str(err.value)
+    onnx = tmp_path / "m.onnx"
+    assert main(["export", "--checkpoint", str(old), "--onnx", str(onnx)]) == 2
+    line = capsys.readouterr().err
+    assert line.count("\n") == 1 and "old.pt: format_version: checkpoint format version" in line
+    assert not onnx.exists()
+
+
+@pytest.mark.parametrize(("changes", "key", "reason"), [
+    ({"format": "something-else"}, "format", "not a cildrive checkpoint"),
+    ({"model": None}, "model", "missing"),
+    ({"purpose_order": ["follow", "left", "right", "reverse"]}, "purpose_order",
+     "do not match"),
+    ({"config": {"model": {"dropout": 7}}}, "config", "its config is not valid here"),
+])
+def test_malformed_checkpoints_name_the_file_and_key(tiny_run: Path, tmp_path: Path,
+                                                     changes: dict, key: str,  # type: ignore[type-arg]
+                                                     reason: str) -> None:
+    bad = rewrite(tiny_run / "best.pt", tmp_path / "bad.pt", **changes)
+    with pytest.raises(CheckpointError) as err:
+        model_from_checkpoint(load_checkpoint(bad), str(bad))
+    assert err.value.key == key and reason in str(err.value), str(err.value)
+
+
+def test_files_that_are_no_checkpoint(tmp_path: Path) -> None:
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"\x00not a zip")
+    with pytest.raises(CheckpointError, match=r"junk\.pt: not a readable checkpoint"):
+        load_checkpoint(junk)
+    with pytest.raises(CheckpointError, match=r"nothere\.pt: no such file"):
+        load_checkpoint(tmp_path / "nothere.pt")
+    torch.save({"model": {}}, junk)
+    with pytest.raises(CheckpointError, match=r"junk\.pt: format: not a cildrive checkpoint"):
+        load_checkpoint(junk)
