@@ -186,8 +186,9 @@ def cmd_collect(args: argparse.Namespace) -> int:
         scenes=tuple(args.scene), episodes=args.episodes, seed=args.seed, out=args.out,
         workers=args.workers, batch_size=args.batch_size,
         mode="resume" if args.resume else ("force" if args.force else "create"),
-        noise=args.noise, route_length_m=args.route_length, width=args.width,
-        height=args.height, progress=not args.no_progress,
+        noise=args.noise or args.noise_probability is not None,
+        noise_probability=args.noise_probability, route_length_m=args.route_length,
+        width=args.width, height=args.height, progress=not args.no_progress,
     )
     summary = collect(req)
     print(f"wrote {summary['path']} ({summary['episodes']} episodes, {summary['frames']} "
@@ -291,6 +292,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--batch-size", type=int, default=8, help="vehicles driven together")
     q.add_argument("--noise", action="store_true",
                    help="inject steering noise (labels stay the expert's clean steering)")
+    q.add_argument("--noise-probability", type=float, default=None, metavar="P",
+                   help="share of episodes with noise (implies --noise; default 0.2)")
     q.add_argument("--route-length", type=float, default=150.0, metavar="M")
     q.add_argument("--width", type=int, default=360)
     q.add_argument("--height", type=int, default=120)

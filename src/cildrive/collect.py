@@ -42,6 +42,7 @@ class CollectRequest:
     batch_size: int = 8
     mode: str = "create"  # create, resume or force
     noise: bool = False  # steering-noise injection (off in the paper)
+    noise_probability: float | None = None  # share of noisy episodes; None: NoiseConfig's
     route_length_m: float = 150.0
     width: int = 360
     height: int = 120
@@ -53,13 +54,15 @@ class CollectRequest:
             raise CildriveError("collect: give at least one --scene")
         if self.episodes < 1 or self.workers < 1 or self.batch_size < 1:
             raise CildriveError("collect: --episodes, --workers and --batch-size must be >= 1")
+        if self.noise_probability is not None and not 0 <= self.noise_probability <= 1:
+            raise CildriveError(f"collect: --noise-probability must be in [0, 1], got "
+                                f"{self.noise_probability}")
         if self.mode not in ("create", "resume", "force"):
             raise CildriveError(f"collect: mode must be create, resume or force, got {self.mode}")
 
 
 def _configs(req: CollectRequest) -> dict[str, Any]:
     from cildrive.expert.driver import ExpertConfig
-    from cildrive.expert.noise import NoiseConfig
     from cildrive.expert.purpose import PurposeConfig
     from cildrive.rollout import evaluation_sim_config
     from cildrive.sim.camera import CameraConfig
@@ -69,7 +72,17 @@ def _configs(req: CollectRequest) -> dict[str, Any]:
         camera=CameraConfig(width=req.width, height=req.height), **req.sim_overrides,
     )
     return {"sim": sim, "expert": ExpertConfig(), "purpose": PurposeConfig(),
-            "noise": NoiseConfig() if req.noise else None}
+            "noise": _noise_config(req)}
+
+
+def _noise_config(req: CollectRequest) -> Any:
+    from cildrive.expert.noise import NoiseConfig
+
+    if not req.noise:
+        return None
+    if req.noise_probability is None:
+        return NoiseConfig()
+    return NoiseConfig(episode_probability=req.noise_probability)
 
 
 def _metadata(req: CollectRequest, configs: dict[str, Any]) -> dict[str, Any]:
