@@ -204,8 +204,29 @@ def _rgb(values: np.ndarray) -> RGB:
     return (float(values[0]), float(values[1]), float(values[2]))
 
 
+def _preload_llvm_users() -> None:
+    """Load Triton's native library (shipped with CUDA builds of PyTorch) before Mesa.
+
+    Triton and Mesa's llvmpipe each bundle their own LLVM. Once llvmpipe is loaded, loading
+    Triton later in the same process (torch imports it lazily, e.g. when timm builds a
+    model) crashes with a segmentation fault; the other order works. So a process that
+    renders and then trains or runs a policy (the demo, the test suite) loads Triton
+    first. Without Triton installed this does nothing.
+    """
+    import importlib
+    import importlib.util
+    import logging
+
+    try:
+        if importlib.util.find_spec("triton") is not None:
+            importlib.import_module("triton._C.libtriton")
+    except Exception:  # a broken Triton must not stop the simulator
+        logging.getLogger(__name__).debug("could not preload triton", exc_info=True)
+
+
 def create_context() -> moderngl.Context:
     """A standalone, headless OpenGL 4.3 context: EGL first, then the platform default."""
+    _preload_llvm_users()
     errors = []
     for kwargs in ({"backend": "egl"}, {}):
         try:
