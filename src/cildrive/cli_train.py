@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from typing import Any
 
 
@@ -22,8 +23,9 @@ def cmd_train(args: argparse.Namespace) -> int:
         config = load_config(args.config or "cpu", args.set or ())
     result = train(args.data, config, args.out, resume=args.resume, force=args.force,
                    progress=not args.no_progress, epochs=args.epochs)
-    print(f"wrote {result.best_checkpoint} (best by validation), {result.last_checkpoint}, "
-          f"{result.out_dir / 'metrics.csv'}, {result.out_dir / 'tensorboard'}")
+    if int(os.environ.get("RANK", "0")) == 0:  # under torchrun only rank 0 writes
+        print(f"wrote {result.best_checkpoint} (best by validation), {result.last_checkpoint}, "
+              f"{result.out_dir / 'metrics.csv'}, {result.out_dir / 'tensorboard'}")
     return 0
 
 
@@ -55,8 +57,24 @@ def cmd_bench_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_demo(args: argparse.Namespace) -> int:
+    from cildrive.demo import FULL, QUICK, run_demo
+
+    plan = QUICK if args.quick else FULL
+    run_demo(args.out, plan=plan, force=args.force, progress=not args.no_progress)
+    return 0
+
+
 def add_commands(sub: Any, bench: Any) -> None:
-    """Add ``train`` and ``export`` to ``sub`` and ``train`` to the bench subcommands."""
+    """Add ``train``, ``export`` and ``demo`` to ``sub``, and ``train`` to the bench ones."""
+    q = sub.add_parser("demo", help="collect, train and evaluate end to end; one report")
+    q.add_argument("--out", required=True, metavar="DIR", help="the demo's folder")
+    q.add_argument("--quick", action="store_true",
+                   help="a smoke run at toy sizes (a minute or two; its numbers mean nothing)")
+    q.add_argument("--force", action="store_true", help="replace a demo already in DIR")
+    q.add_argument("--no-progress", action="store_true", help="no progress bars")
+    q.set_defaults(func=cmd_demo)
+
     q = sub.add_parser("train", help="train a conditional policy on recorded datasets")
     q.add_argument("--data", nargs="+", required=True, metavar="H5", help="dataset files")
     q.add_argument("--config", default=None,
