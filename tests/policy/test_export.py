@@ -139,3 +139,26 @@ def test_bad_checkpoints_and_failed_checks_write_nothing(tiny_run: Path, tmp_pat
     with pytest.raises(CheckpointError, match=r"disagrees with PyTorch.*nothing written"):
         export_onnx(tiny_run / "best.pt", tmp_path / "b.onnx")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["junk.pt"]
+
+
+def test_the_checkpoints_branch_mapping_is_built_in(tiny_run: Path, tiny_dataset: Path,
+                                                    tmp_path: Path) -> None:
+    ck = torch.load(tiny_run / "best.pt", weights_only=True)
+    ck["branch_of_purpose"] = {"follow": 3, "straight": 2, "left": 1, "right": 0}
+    torch.save(ck, tmp_path / "perm.pt")
+    export_onnx(tmp_path / "perm.pt", tmp_path / "perm.onnx")
+    assert read_metadata(tmp_path / "perm.onnx")["branch_of_purpose"] == ck["branch_of_purpose"]
+    images = camera_frames(tiny_dataset, 4)
+    purposes = np.arange(4, dtype=np.int64)
+    x = resize_images(images, 16, 48)
+    session = ort.InferenceSession(str(tmp_path / "perm.onnx"),
+                                   providers=["CPUExecutionProvider"])
+    got = session.run(["probs"], {"image": x.float().numpy(), "purpose": purposes})[0]
+    model = BranchedPolicy(load_config(ck["config"]).model)
+    model.load_state_dict(ck["model"])
+    with torch.no_grad():
+        every = torch.softmax(model.eval().forward_all(x), -1).numpy()
+    assert np.abs(got - every[np.arange(4), [3, 2, 1, 0]]).max() <= TOLERANCE
+    assert np.abs(got - every[np.arange(4), [0, 1, 2, 3]]).max() > 1e-3  # mapping matters
+    ref = torch.softmax(load_predictor(tmp_path / "perm.pt").logits(images, purposes), -1)
+    assert np.abs(got - ref.numpy()).max() <= TOLERANCE
