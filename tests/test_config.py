@@ -140,3 +140,24 @@ def test_the_cli_prints_one_line_and_exits_2_on_a_bad_config(tmp_path: Path,
     assert main(["bench", "train", "--config", "cpu", "--set", "model.dropout=2"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "model.dropout: must be in [0, 1)" in err
+
+
+def test_docs_training_lists_every_key_with_its_default() -> None:
+    import re
+
+    import yaml
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "training.md").read_text(
+        encoding="utf-8")
+    for section, values in TrainConfig().to_dict().items():
+        if section == "name":
+            continue
+        assert f"### `{section}`" in text, section
+        table = text.split(f"### `{section}`", 1)[1].split("###", 1)[0]
+        rows = dict(re.findall(r"^\| `(\w+)` \| `([^`]*)` \|", table, flags=re.M))
+        assert set(rows) == set(values), section
+        for key, default in values.items():
+            shown = yaml.safe_load(rows[key])
+            if isinstance(shown, str) and isinstance(default, float):
+                shown = float(shown)  # YAML reads 1e-5 (no dot) as text
+            assert shown == default, f"{section}.{key}: docs say {rows[key]}, code {default}"
