@@ -187,7 +187,8 @@ def cmd_collect(args: argparse.Namespace) -> int:
         workers=args.workers, batch_size=args.batch_size,
         mode="resume" if args.resume else ("force" if args.force else "create"),
         noise=args.noise or args.noise_probability is not None,
-        noise_probability=args.noise_probability, route_length_m=args.route_length,
+        noise_probability=args.noise_probability, checkpoint=args.checkpoint,
+        expert_share=args.expert_share, route_length_m=args.route_length,
         width=args.width, height=args.height, progress=not args.no_progress,
     )
     summary = collect(req)
@@ -294,6 +295,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="inject steering noise (labels stay the expert's clean steering)")
     q.add_argument("--noise-probability", type=float, default=None, metavar="P",
                    help="share of episodes with noise (implies --noise; default 0.2)")
+    q.add_argument("--checkpoint", default=None,
+                   help="DAgger: this trained policy drives while the expert labels")
+    q.add_argument("--expert-share", type=float, default=0.0, metavar="P",
+                   help="with --checkpoint: share of episodes the expert drives instead")
     q.add_argument("--route-length", type=float, default=150.0, metavar="M")
     q.add_argument("--width", type=int, default=360)
     q.add_argument("--height", type=int, default=120)

@@ -11,6 +11,10 @@ With ``workers > 1``, worker processes each drive a share of the runs and send f
 episodes to this process, which alone writes the file, in run order. Whatever the number
 of workers, a collection killed at any moment leaves a file holding every episode
 written so far, and ``resume`` drives only the runs the file lacks.
+
+With a ``checkpoint`` (``cildrive collect --checkpoint C``), the learned policy drives and
+the expert labels every frame (:class:`LearnerDriven`, one round of DAgger, Ross et al.
+2011); the recorded ``applied_*`` fields are then the policy's commands.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from cildrive.errors import CildriveError
 
@@ -48,6 +54,8 @@ class CollectRequest:
     height: int = 120
     progress: bool = True
     sim_overrides: dict[str, Any] = field(default_factory=dict)
+    checkpoint: str | None = None  # DAgger: this policy drives, the expert labels
+    expert_share: float = 0.0  # DAgger: share of episodes the expert drives instead
 
     def __post_init__(self) -> None:
         if not self.scenes:
@@ -57,6 +65,9 @@ class CollectRequest:
         if self.noise_probability is not None and not 0 <= self.noise_probability <= 1:
             raise CildriveError(f"collect: --noise-probability must be in [0, 1], got "
                                 f"{self.noise_probability}")
+        if not 0 <= self.expert_share <= 1:
+            raise CildriveError(f"collect: --expert-share must be in [0, 1], got "
+                                f"{self.expert_share}")
         if self.mode not in ("create", "resume", "force"):
             raise CildriveError(f"collect: mode must be create, resume or force, got {self.mode}")
 
@@ -88,6 +99,8 @@ def _noise_config(req: CollectRequest) -> Any:
 def _metadata(req: CollectRequest, configs: dict[str, Any]) -> dict[str, Any]:
     return {
         "configs": {k: (asdict(v) if v is not None else None) for k, v in configs.items()},
+        "learner": ({"checkpoint": req.checkpoint, "expert_share": req.expert_share}
+                    if req.checkpoint else None),
         "seeds": {"seed": req.seed, "episodes_per_scene": req.episodes,
                   "scenes": list(req.scenes),
                   "rule": "run r of scene j: SeedSequence(seed).spawn(episodes)[r]; "
@@ -118,8 +131,16 @@ def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_i
     rec = RolloutRecorder(sink, scene_index=scene_index, run_ids=[offset + r for r in run_ids])
     expert_cfg = configs["expert"]
 
+    predictor = _load_learner(req)
+
     def make(s, sim):  # type: ignore[no-untyped-def]
-        return ExpertDriver(s, sim.vehicle, expert_cfg)
+        expert = ExpertDriver(s, sim.vehicle, expert_cfg)
+        if predictor is None:
+            return expert
+        from cildrive.policy.runtime import PolicyDriver
+
+        return LearnerDriven(expert, PolicyDriver(predictor, control_dt_s=sim.control_dt_s),
+                             req.expert_share)
 
     run_episodes(
         scene, make, runs=req.episodes, seed=req.seed, sim_config=configs["sim"],
@@ -129,6 +150,51 @@ def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_i
         on_episode_end=lambda r, res: rec.on_episode_end(offset + r, res),
     )
     rec.close()
+
+
+def _load_learner(req: CollectRequest) -> Any:
+    if req.checkpoint is None:
+        return None
+    from cildrive.policy.predictor import load_predictor
+
+    predictor = load_predictor(req.checkpoint)
+    if tuple(predictor.camera_hw) != (req.height, req.width):
+        raise CildriveError(f"collect: {req.checkpoint} was trained on {predictor.camera_hw[0]}"
+                            f" x {predictor.camera_hw[1]} images; record with --height "
+                            f"{predictor.camera_hw[0]} --width {predictor.camera_hw[1]}")
+    return predictor
+
+
+class LearnerDriven:
+    """DAgger's driver: the expert labels every frame, the learned policy steers the car.
+
+    Recording the expert's answer in the states the policy itself reaches (drifted, late
+    into a turn, close to an edge) teaches the recoveries that expert-driven data lacks.
+    The policy reads the observation only. In a share ``expert_share`` of the episodes
+    (drawn from the run's own generator) the expert drives instead.
+    """
+
+    def __init__(self, expert: Any, learner: Any, expert_share: float = 0.0):
+        self.expert, self.learner, self.expert_share = expert, learner, float(expert_share)
+        self.expert_drives = np.zeros(0, dtype=bool)
+
+    def reset(self, slot: int, plan: Any, rng: np.random.Generator) -> None:
+        self.expert.reset(slot, plan, rng)
+        self.learner.reset(slot)
+        if slot >= self.expert_drives.size:
+            self.expert_drives = np.resize(self.expert_drives, slot + 1)
+        # a child generator: the expert's own draws from ``rng`` stay as without DAgger
+        self.expert_drives[slot] = bool(rng.spawn(1)[0].random() < self.expert_share)
+
+    def act(self, obs: dict[str, np.ndarray], batch: Any) -> np.ndarray:
+        return self.expert.act(obs, batch)  # the labels
+
+    def execute(self, obs: dict[str, np.ndarray], labels: np.ndarray) -> np.ndarray:
+        driven = np.asarray(self.learner.act(obs), dtype=np.float64)[:, :2]
+        mine = self.expert_drives[:len(labels)]
+        if mine.size < len(labels):
+            mine = np.concatenate([mine, np.zeros(len(labels) - mine.size, dtype=bool)])
+        return np.where(mine[:, None], labels, driven)
 
 
 def _die_with_parent() -> None:

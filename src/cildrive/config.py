@@ -53,6 +53,7 @@ class Balance(enum.StrEnum):
 
     NONE = "none"  # every frame once per epoch, shuffled
     PURPOSE = "purpose"  # frames weighted so each purpose is drawn equally often
+    SQRT = "sqrt"  # purposes drawn in proportion to the square root of their frame counts
 
 
 def _check(cond: bool, key: str, reason: str) -> None:
@@ -116,6 +117,7 @@ class OptimConfig:
 @dataclass(frozen=True, kw_only=True)
 class DataConfig:
     val_fraction: float = 0.1  # of the episodes (never of frames) held out for validation
+    samples_per_epoch: int | None = None  # frames drawn per epoch; None: the training frames
     balance: Balance = Balance.NONE
     augment: bool = False  # brightness/contrast jitter and small shifts (off in the paper)
     max_memory_gb: float = 16.0  # refuse to load more images than this into memory
@@ -123,6 +125,8 @@ class DataConfig:
     def __post_init__(self) -> None:
         _check(0.0 <= self.val_fraction < 1.0, "data.val_fraction", "must be in [0, 1)")
         _check(self.max_memory_gb > 0, "data.max_memory_gb", "must be > 0")
+        _check(self.samples_per_epoch is None or self.samples_per_epoch >= 1,
+               "data.samples_per_epoch", "must be >= 1 or null")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -132,6 +136,7 @@ class TrainLoopConfig:
     device: str = "auto"  # "auto" (cuda if available), "cpu", "cuda", "cuda:1", ...
     threads: int | None = None  # torch intra-op threads on the CPU; None: torch's default
     eval_batch_size: int = 256
+    init_from: str | None = None  # start from this checkpoint's weights (same network)
 
     def __post_init__(self) -> None:
         _check(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),

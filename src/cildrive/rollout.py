@@ -53,7 +53,9 @@ class Driver(Protocol):
     ``reset(slot, plan, rng)`` starts slot ``slot`` on a new episode with its plan (the
     route and its intersection commands) and the run's own generator. ``act(obs, batch)``
     returns actions (N, 2) ``[steer_norm, target_speed_mps]`` for all N slots (rows of
-    slots not running are ignored).
+    slots not running are ignored). A driver may also have ``execute(obs, labels) -> (N, 2)``:
+    then ``act`` gives the labels that are recorded and ``execute`` what the car does
+    (before steering noise), as in DAgger, where the expert labels and the learner drives.
 
     ``obs`` holds the batched observation (``image`` (N, H, W, 3) uint8, ``speed`` (N, 1),
     ``purpose`` (N,)). A learned policy must read ``obs`` only. ``batch`` is the
@@ -285,7 +287,10 @@ class _Loop:
         if actions.shape[1] == 1:
             actions = np.column_stack([actions, np.full(n, b.config.cruise_speed_mps)])
         label = actions[:, :2].copy()
-        applied = label.copy()
+        # A driver with ``execute`` labels with ``act`` and drives with ``execute`` (DAgger).
+        execute = getattr(self.driver, "execute", None)
+        applied = (np.asarray(execute(obs, label), dtype=np.float64).reshape(n, 2)
+                   if execute is not None else label.copy())
         speeds = b.vehicles.speed_mps.copy()
         for i in np.flatnonzero(active):
             run = self.slots[i]

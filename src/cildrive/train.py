@@ -161,13 +161,18 @@ def epoch_order(frames: FrameTable, train_idx: np.ndarray, cfg: TrainConfig,
                 epoch: int) -> np.ndarray:
     """The frames of epoch ``epoch``, in order (a pure function of the seed and epoch)."""
     rng = np.random.default_rng(np.random.SeedSequence([cfg.train.seed, epoch]))
-    if cfg.data.balance == Balance.PURPOSE:
-        purposes = frames.purpose[train_idx]
-        counts = np.bincount(purposes, minlength=len(PURPOSE_ORDER)).astype(np.float64)
-        present = counts > 0
-        weight = np.where(present, 1.0 / np.maximum(counts, 1), 0.0)[purposes]
-        return rng.choice(train_idx, size=len(train_idx), replace=True, p=weight / weight.sum())
-    return rng.permutation(train_idx)
+    size = cfg.data.samples_per_epoch or len(train_idx)
+    if cfg.data.balance == Balance.NONE:
+        if size == len(train_idx):
+            return rng.permutation(train_idx)
+        return rng.choice(train_idx, size=size, replace=size > len(train_idx))
+    purposes = frames.purpose[train_idx]
+    counts = np.bincount(purposes, minlength=len(PURPOSE_ORDER)).astype(np.float64)
+    # each purpose's share of the draws: equal, or in proportion to sqrt(its frames)
+    share = (np.where(counts > 0, 1.0, 0.0) if cfg.data.balance == Balance.PURPOSE
+             else np.sqrt(counts))
+    weight = (share / np.maximum(counts, 1))[purposes]  # a purpose's frames share its share
+    return rng.choice(train_idx, size=size, replace=True, p=weight / weight.sum())
 
 
 def data_report(frames: FrameTable, train_idx: np.ndarray, val_idx: np.ndarray,
@@ -274,6 +279,8 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
         files.write_config(cfg)
 
     model = BranchedPolicy(cfg.model).to(device)
+    if cfg.train.init_from and ck is None:
+        _init_weights(model, cfg.train.init_from)
     global_batch = cfg.optim.batch_size
     per_rank = max(1, global_batch // dist.world)
     steps_per_epoch = max(1, (len(train_idx) // dist.world + per_rank - 1) // per_rank)
@@ -364,6 +371,16 @@ def _epoch_line(row: dict[str, Any], epochs: int) -> str:
                  f"within one class {100 * row['val_within1']:.1f} %, |error| "
                  f"{row['val_mae_deg']:.1f} deg")
     return text + f" ({row['images_per_s']:.0f} images/s)"
+
+
+def _init_weights(model: torch.nn.Module, path: str) -> None:
+    """Start from a checkpoint's weights (fine-tuning, e.g. after a DAgger round)."""
+    ck = load_checkpoint(path)
+    try:
+        model.load_state_dict(ck["model"])
+    except RuntimeError as exc:
+        raise CheckpointError(f"train.init_from: its weights do not fit this network: "
+                              f"{str(exc).splitlines()[0]}", file=path, key="model") from None
 
 
 def _resume_state(last: Path) -> dict[str, Any]:
