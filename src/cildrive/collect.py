@@ -225,6 +225,7 @@ def collect(req: CollectRequest) -> dict[str, Any]:
     from cildrive.sim.scene_io import load_scene
 
     scenes = [load_scene(s) for s in req.scenes]  # fail early on a bad scene file
+    _load_learner(req)  # and on a bad checkpoint, before the file is touched
     configs = _configs(req)
     out = Path(req.out)
     with DatasetWriter(out, metadata=_metadata(req, configs), mode=req.mode, scenes=scenes,

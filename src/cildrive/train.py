@@ -232,7 +232,7 @@ def validate(model: torch.nn.Module, frames: FrameTable, idx: np.ndarray, cfg: T
 # ------------------------------------------------------------------------------ the loop
 def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
           out_dir: str | os.PathLike[str], *, resume: bool = False, force: bool = False,
-          progress: bool = True, say: Callable[[str], None] = print,
+          progress: bool = True, say: Callable[[str], None] | None = None,
           epochs: int | None = None) -> TrainResult:
     """Train a policy (see the module docstring). ``config`` may be None with ``resume``.
 
@@ -240,6 +240,9 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
     """
     from cildrive.policy.output import RunFiles
 
+    if say is None:
+        def say(text: str) -> None:
+            print(text, flush=True)
     dist = _Distributed.start()
     out = Path(out_dir)
     files = RunFiles(out, rank0=dist.rank == 0)
