@@ -179,3 +179,16 @@ def test_bench_train_reports_rates_and_latency() -> None:
     assert len(r["train_images_per_s_runs"]) == 2 and r["train_images_per_s"] > 0
     assert r["infer_ms_per_frame"] > 0 and r["precision"] in ("bf16", "fp32")
     assert r["threads"] >= 1 and r["torch"] == torch.__version__
+
+
+@pytest.mark.parametrize("samples", [None, 96])
+def test_the_cosine_schedule_reaches_zero_at_the_last_step(tiny_dataset: Path, tmp_path: Path,
+                                                           samples: int | None) -> None:
+    cfg = load_config("cpu", [*TINY_SET, "optim.epochs=2", "optim.schedule=cosine",
+                              f"data.samples_per_epoch={'null' if samples is None else samples}"])
+    result = train([tiny_dataset], cfg, tmp_path / "run", progress=False, say=quiet)
+    first, last = result.history
+    per_epoch = samples or first["train_frames"]
+    assert first["train_frames"] == per_epoch
+    assert last["step"] == 2 * -(-per_epoch // 32)  # ceil: the last batch may be short
+    assert first["lr"] > 0 and last["lr"] == pytest.approx(0.0, abs=1e-12)

@@ -286,7 +286,8 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
         _init_weights(model, cfg.train.init_from)
     global_batch = cfg.optim.batch_size
     per_rank = max(1, global_batch // dist.world)
-    steps_per_epoch = max(1, (len(train_idx) // dist.world + per_rank - 1) // per_rank)
+    per_epoch = cfg.data.samples_per_epoch or len(train_idx)  # what epoch_order draws
+    steps_per_epoch = max(1, (per_epoch // dist.world + per_rank - 1) // per_rank)
     net = dist.wrap(model, find_unused=cfg.model.branching == Branching.NETWORKS)
     stepper = Stepper(net, cfg, device, steps_per_epoch)
     history: list[dict[str, Any]] = []
