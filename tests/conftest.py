@@ -1,5 +1,7 @@
 """Shared fixtures: a tiny dataset recorded once by the real collector, and a tiny trained
-run, so that training, checkpoint and export tests run in seconds on two cores."""
+run, so that training, checkpoint and export tests run in seconds on two cores. Recording and
+then training in one process also checks that the camera loads Triton's LLVM before
+Mesa's (``cildrive.sim.camera``; the other order segfaults)."""
 
 from __future__ import annotations
 
@@ -23,11 +25,6 @@ def tiny_set_args() -> list[str]:
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Three expert episodes (about 320 frames, 96 x 32 camera) through a junction."""
-    # Triton (imported by torch._dynamo, which timm's torchvision imports) links its own
-    # LLVM; loaded after Mesa's llvmpipe has loaded libLLVM for the camera, the process
-    # segfaults. Loaded first, both work. So: torch's compiler stack before any rendering.
-    import torch._dynamo  # noqa: F401
-
     from cildrive.collect import CollectRequest, collect
     from cildrive.sim.scene_io import dump_scene
     from cildrive.sim.testing import junction
