@@ -11,6 +11,7 @@ from shapely.geometry import LineString, Point
 
 from cildrive.sim import measure
 from cildrive.sim.builtin import BUILTIN_SCENES, builtin_scene, narrow_track, parking_lot
+from cildrive.sim.layout import JUNCTION_ZONE_MARGIN_M
 from cildrive.sim.scene import ObstacleKind, Scene
 from cildrive.sim.scene_io import load_scene
 
@@ -87,10 +88,12 @@ def test_zones_sit_on_junctions_only(track: Scene, lot: Scene) -> None:
         for zone in scene.intersections:
             node = scene.node_by_id[zone.node]
             assert zone.shape.contains(Point(node.x, node.y))
-            # Roughly the roads' width square: no bigger than the widest road plus a metre.
+            # The roads' width square plus the turn-in margin on each side, no bigger.
             widest = max(r.width_m for r in scene.roads if zone.node in (r.start, r.end))
             minx, miny, maxx, maxy = zone.shape.bounds
-            assert max(maxx - minx, maxy - miny) <= widest + 1.0 + 1e-6
+            side = widest + 2 * JUNCTION_ZONE_MARGIN_M
+            assert max(maxx - minx, maxy - miny) <= side + 1e-6
+            assert min(maxx - minx, maxy - miny) >= 2 * JUNCTION_ZONE_MARGIN_M
 
 
 # ---------------------------------------------------------------------- parking lot

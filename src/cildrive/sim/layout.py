@@ -280,11 +280,22 @@ def fill_trims(nodes: list[Node], roads: list[Road]) -> tuple[tuple[tuple[float,
     return tuple(cuts)
 
 
-def junction_zones(scene: Scene, margin_m: float = 0.5) -> tuple[Intersection, ...]:
-    """A box around every node where three or more roads meet, as wide as the roads.
+JUNCTION_ZONE_MARGIN_M = 4.0  # how far a zone reaches beyond the crossing roads' edges
+PLACEMENT_ZONE_MARGIN_M = 0.5  # the zones that obstacles keep their gaps from
+
+
+def junction_zones(scene: Scene, margin_m: float = JUNCTION_ZONE_MARGIN_M
+                   ) -> tuple[Intersection, ...]:
+    """A box around every node where three or more roads meet, ``margin_m`` beyond the roads.
 
     The box is aligned with the first road at the node; its extent along that road is
-    the width of the crossing roads, across it the width of the roads along it.
+    the width of the crossing roads, across it the width of the roads along it, each plus
+    ``2 margin_m``. The margin covers where a turn through the junction begins: the
+    expert rounds a route's corners to 4 m and pursues a point about 4 m ahead, so it
+    starts steering into a turn some 8 m before the node. With zones only as wide as the
+    roads, those frames carried the purpose ``follow`` with the steering of a turn, and
+    the follow branch cannot tell from the image which way to turn; with the margin the
+    command is active (alpha = 0.7 m before the zone) before the turn begins.
     """
     zones = []
     for node_id in measure.junction_nodes(scene):
@@ -409,8 +420,9 @@ def build_track(layout: TrackLayout) -> Scene:
     scene = Scene(name=layout.name, description=layout.description, nodes=tuple(nodes),
                   roads=tuple(roads), ground=Ground(offroad=layout.offroad),
                   area=AreaEdits(subtract=fill_trims(nodes, roads)))
-    scene = replace(scene, intersections=junction_zones(scene),
+    scene = replace(scene, intersections=junction_zones(scene, PLACEMENT_ZONE_MARGIN_M),
                     markings=edge_markings(scene.drivable, 0.3, 0.15, layout.edge_colour,
                                            layout.edge_dash_m))
+    scene = replace(scene, intersections=junction_zones(scene))
     return _checked(replace(scene, starts=pick_starts(scene, layout.n_starts)))
 

@@ -18,6 +18,7 @@ from shapely.geometry import LineString, Point, Polygon
 from cildrive.errors import SceneError
 from cildrive.sim import measure
 from cildrive.sim.layout import (
+    PLACEMENT_ZONE_MARGIN_M,
     WHITE,
     YELLOW,
     RingGrid,
@@ -343,7 +344,9 @@ def build_lot(layout: LotLayout) -> Scene:
     scene = Scene(name=layout.name, description=layout.description, nodes=tuple(nodes),
                   roads=tuple(roads), ground=Ground(offroad=layout.offroad),
                   area=AreaEdits(subtract=fill_trims(nodes, roads)))
-    scene = replace(scene, intersections=junction_zones(scene))
+    # Obstacles keep their gaps from the roads' own crossing (the narrow zones); the
+    # scene's zones get their full margin before the starts are picked.
+    scene = replace(scene, intersections=junction_zones(scene, PLACEMENT_ZONE_MARGIN_M))
     bays, pillar_spots = _bays_and_pillars(layout, scene)
     walls = _gate_walls(scene)
     pillars = [_obstacle(f"pillar{k}", ObstacleKind.PILLAR, x, y, 0.0, layout.pillar_size_m,
@@ -362,5 +365,6 @@ def build_lot(layout: LotLayout) -> Scene:
     markings = (*_bay_lines(bays, layout.bay_line_colour),
                 *edge_markings(scene.drivable, 0.15, 0.12, layout.edge_colour))
     scene = replace(scene, obstacles=tuple(obstacles), markings=markings)
+    scene = replace(scene, intersections=junction_zones(scene))
     return _checked(replace(scene, starts=pick_starts(scene, layout.n_starts)))
 
