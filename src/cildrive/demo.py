@@ -2,7 +2,11 @@
 
 1. **Collect** expert demonstrations on both built-in scenes (with steering-noise
    injection, so the data shows recoveries) into ``DIR/data/expert.h5``;
-2. **train** the ``cpu`` config on them into ``DIR/train/``;
+2. **train** the ``cpu`` config on them into ``DIR/train/round0/``;
+   then ``dagger_rounds`` times: **DAgger** (Ross et al. 2011): the policy drives, the
+   expert labels every frame (``DIR/data/dagger<k>.h5``), and the policy is fine-tuned on
+   all data so far (``DIR/train/round<k>/``). The paper trains on expert driving only;
+   the states a policy reaches by its own mistakes are what that data lacks;
 3. **evaluate** the trained policy over ``runs`` seeded runs on each built-in scene and
    on one generated scene that was never trained on (``DIR/scenes/``), and the expert on
    the same scenes and seeds, into ``DIR/eval/<scene>/{policy,expert}/``;
@@ -36,11 +40,14 @@ class DemoPlan:
 
     episodes_per_scene: int = 60  # expert episodes recorded on each built-in scene
     route_length_m: float = 150.0  # [m] of each recorded and evaluated route
-    noise: bool = True  # steering-noise injection while recording (labels stay clean)
+    noise_probability: float = 0.6  # share of recorded episodes with steering noise
     collect_seed: int = 0
     config: str = "cpu"  # the training config
     overrides: tuple[str, ...] = ()  # --set overrides of the training config
     epochs: int | None = None  # None: the config's
+    dagger_rounds: int = 1  # rounds of: the policy drives and the expert labels, fine-tune
+    dagger_episodes: int = 40  # per built-in scene and round
+    dagger_epochs: int = 2  # fine-tuning epochs per round
     eval_runs: int = 100  # per scene
     eval_seed: int = 1000  # root seed of the evaluation runs (not the collection's)
     generated_kind: str = "parking_lot"  # the unseen scene
@@ -57,7 +64,8 @@ class DemoPlan:
 
 FULL = DemoPlan()
 QUICK = DemoPlan(episodes_per_scene=3, route_length_m=40.0, epochs=1, eval_runs=3,
-                 batch_size=4, overrides=("data.val_fraction=0.2",))
+                 batch_size=4, overrides=("data.val_fraction=0.2",), dagger_episodes=2,
+                 dagger_epochs=1)
 
 
 def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: bool = False,
@@ -84,21 +92,41 @@ def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: b
     say(f"[1/4] collecting {plan.episodes_per_scene} expert episodes on each of "
         f"{', '.join(BUILTIN)}")
     t = time.perf_counter()
-    data = out / "data" / "expert.h5"
-    data.parent.mkdir(exist_ok=True)
+    data = [out / "data" / "expert.h5"]
+    data[0].parent.mkdir(exist_ok=True)
+    common_collect = {"scenes": BUILTIN, "workers": plan.workers, "batch_size": plan.batch_size,
+                      "mode": "force" if force else "create",
+                      "route_length_m": plan.route_length_m, "progress": progress}
     summary = collect(CollectRequest(
-        scenes=BUILTIN, episodes=plan.episodes_per_scene, seed=plan.collect_seed,
-        out=str(data), workers=plan.workers, batch_size=plan.batch_size,
-        mode="force" if force else "create", noise=plan.noise,
-        route_length_m=plan.route_length_m, progress=progress))
+        episodes=plan.episodes_per_scene, seed=plan.collect_seed, out=str(data[0]),
+        noise=plan.noise_probability > 0, noise_probability=plan.noise_probability,
+        **common_collect))
     times["collect_s"] = time.perf_counter() - t
-    written.append(str(data))
-    say(f"      {summary.get('frames', '?')} frames in {times['collect_s']:.0f} s -> {data}")
+    written.append(str(data[0]))
+    say(f"      {summary.get('frames', '?')} frames in {times['collect_s']:.0f} s -> {data[0]}")
 
-    say(f"[2/4] training the {config.name} config")
+    say(f"[2/4] training the {config.name} config"
+        f"{f', then {plan.dagger_rounds} DAgger round(s)' if plan.dagger_rounds else ''}")
     t = time.perf_counter()
-    result = train([data], config, out / "train", force=force, progress=progress,
+    result = train(data, config, out / "train" / "round0", force=force, progress=progress,
                    epochs=plan.epochs, say=lambda s: say(f"      {s}"))
+    history = [result.history]
+    for k in range(1, plan.dagger_rounds + 1):
+        t_k = time.perf_counter()
+        extra = out / "data" / f"dagger{k}.h5"
+        summary = collect(CollectRequest(
+            episodes=plan.dagger_episodes, seed=plan.collect_seed + k, out=str(extra),
+            checkpoint=str(result.best_checkpoint), **common_collect))
+        data.append(extra)
+        written.append(str(extra))
+        say(f"      DAgger round {k}: the policy drove {summary.get('frames', '?')} frames "
+            f"({time.perf_counter() - t_k:.0f} s); fine-tuning on all {len(data)} files")
+        tuned = load_config(config.to_dict(),
+                            [f"train.init_from={result.best_checkpoint}"])
+        result = train(data, tuned, out / "train" / f"round{k}", force=force,
+                       progress=progress, epochs=plan.dagger_epochs,
+                       say=lambda s: say(f"      {s}"))
+        history.append(result.history)
     times["train_s"] = time.perf_counter() - t
     checkpoint = result.best_checkpoint
     written += [str(checkpoint), str(result.out_dir / "metrics.csv")]
@@ -134,7 +162,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: b
     md = _write_report(out, rows, plan, times)
     written.append(str(md))
     record = {"plan": asdict(plan), "times_s": times, "checkpoint": str(checkpoint),
-              "train_history": result.history, "evaluations": evals,
+              "train_history": history, "evaluations": evals,
               "total_s": sum(times.values()), "written": written}
     record_path = out / "demo.json"
     record_path.write_text(json.dumps(record, indent=1, default=str) + "\n", encoding="utf-8")
@@ -156,8 +184,10 @@ def _write_report(out: Path, rows: Sequence[tuple[str, Path, Path]], plan: DemoP
     summary = [SummaryRow(scene=name, policy=p, expert=e) for name, p, e in rows]
     notes = [
         f"Expert data: {plan.episodes_per_scene} episodes on each built-in scene "
-        f"({'with' if plan.noise else 'without'} steering-noise injection), seed "
-        f"{plan.collect_seed}; training config `{plan.config}`"
+        f"({100 * plan.noise_probability:.0f} % of them with steering-noise injection), "
+        f"seed {plan.collect_seed}; then {plan.dagger_rounds} DAgger round(s) of "
+        f"{plan.dagger_episodes} policy-driven, expert-labelled episodes per scene; "
+        f"training config `{plan.config}`"
         f"{' with ' + ', '.join(plan.overrides) if plan.overrides else ''}; evaluation: "
         f"{plan.eval_runs} runs per scene, seed {plan.eval_seed}, routes of "
         f"{plan.route_length_m:g} m from perturbed starts.",
