@@ -26,7 +26,7 @@ optim:
   speed_loss_weight: 0.0
 data:
   val_fraction: 0.1
-  balance: purpose
+  balance: sqrt
   augment: true
   max_memory_gb: 8.0
 train:

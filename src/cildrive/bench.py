@@ -171,10 +171,11 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
 
     from cildrive.config import load_config
     from cildrive.errors import ConfigError
+    from cildrive.policy.device import cpu_has_bf16, pick_device
     from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
     from cildrive.policy.predictor import Predictor
     from cildrive.purposes import PURPOSE_ORDER
-    from cildrive.train import Stepper, cpu_has_bf16, pick_device
+    from cildrive.train import Stepper
 
     for name, value, low in (("steps", steps, 1), ("repeats", repeats, 1),
                              ("warmup", warmup, 0), ("infer_frames", infer_frames, 1)):

@@ -32,11 +32,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from cildrive.config import Balance, Branching, Precision, TrainConfig, load_config, to_plain
+from cildrive.config import Balance, Branching, TrainConfig, load_config, to_plain
 from cildrive.data.training import FrameTable, load_frames, split_episodes
 from cildrive.errors import CheckpointError, ConfigError
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import load_checkpoint
+from cildrive.policy.device import autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
 from cildrive.purposes import PURPOSE_ORDER
@@ -50,35 +51,6 @@ class TrainResult:
     best_checkpoint: Path
     last_checkpoint: Path
     history: list[dict[str, Any]]
-
-
-# ------------------------------------------------------------------------------ devices
-def cpu_has_bf16() -> bool:
-    """Whether this CPU runs bf16 natively (AVX512-BF16 or AMX-BF16)."""
-    try:
-        flags = Path("/proc/cpuinfo").read_text().split("flags", 2)[1].split("\n", 1)[0]
-    except (OSError, IndexError):
-        return False
-    return "amx_bf16" in flags or "avx512_bf16" in flags
-
-
-def pick_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name.startswith("cuda") and not torch.cuda.is_available():
-        raise ConfigError(f"train.device: {name} asked for, but no CUDA device is available")
-    return torch.device(name)
-
-
-def autocast_dtype(precision: Precision, device: torch.device) -> torch.dtype | None:
-    """bf16 for autocast, or None for plain fp32."""
-    if precision == Precision.FP32:
-        return None
-    if precision == Precision.BF16:
-        return torch.bfloat16
-    if device.type == "cuda":
-        return torch.bfloat16 if torch.cuda.is_bf16_supported() else None
-    return torch.bfloat16 if cpu_has_bf16() else None
 
 
 # ------------------------------------------------------------------------------ one step

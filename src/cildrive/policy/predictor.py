@@ -19,6 +19,7 @@ import torch
 from cildrive.config import Decode
 from cildrive.errors import CheckpointError
 from cildrive.policy.checkpoint import branch_index, load_checkpoint, model_from_checkpoint
+from cildrive.policy.device import autocast_dtype
 from cildrive.policy.preprocess import resize_images
 
 
@@ -31,6 +32,8 @@ class Predictor:
         self.device = torch.device(device)
         self.model.to(self.device)
         self.decode = Decode(decode) if decode is not None else self.config.model.decode
+        # the training config's precision: bf16 autocast where the hardware has it
+        self.dtype = autocast_dtype(self.config.train.precision, self.device)
         self.branch_of = branch_index(ck).to(self.device)
         self.input_hw = (self.config.model.input_height, self.config.model.input_width)
         cam = ck.get("camera_hw") or (120, 360)
@@ -41,6 +44,7 @@ class Predictor:
             "backbone": self.config.model.backbone,
             "branching": self.config.model.branching.value, "decode": self.decode.value,
             "input_hw": list(self.input_hw),
+            "precision": str(self.dtype or torch.float32).removeprefix("torch."),
             "val_top1": metrics.get("val_top1"), "code_version": ck.get("code_version"),
         }
 
@@ -55,7 +59,9 @@ class Predictor:
         if self.config.model.speed_input:
             speed = torch.as_tensor(np.asarray(speeds_mps, dtype=np.float32).reshape(-1),
                                     device=self.device)
-        return self.model(x, self.branch_of[p], speed)["logits"].float()
+        with torch.autocast(self.device.type, dtype=self.dtype or torch.float32,
+                            enabled=self.dtype is not None):
+            return self.model(x, self.branch_of[p], speed)["logits"].float()
 
     def predict(self, images: np.ndarray, purposes: np.ndarray,
                 speeds_mps: np.ndarray | None = None) -> np.ndarray:

@@ -1,0 +1,43 @@
+"""Where and in what precision the network runs: CUDA or the CPU, bf16 autocast or fp32.
+
+``precision: auto`` means bf16 autocast where the hardware runs bf16 natively (a CPU
+with AVX512-BF16 or AMX-BF16, read from ``/proc/cpuinfo``; a CUDA GPU that supports it),
+and fp32 elsewhere. Training and the runtime predictor decide the same way.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import torch
+
+from cildrive.config import Precision
+from cildrive.errors import ConfigError
+
+
+def cpu_has_bf16() -> bool:
+    """Whether this CPU runs bf16 natively (AVX512-BF16 or AMX-BF16)."""
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split("flags", 2)[1].split("\n", 1)[0]
+    except (OSError, IndexError):
+        return False
+    return "amx_bf16" in flags or "avx512_bf16" in flags
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"train.device: {name} asked for, but no CUDA device is available")
+    return torch.device(name)
+
+
+def autocast_dtype(precision: Precision, device: torch.device) -> torch.dtype | None:
+    """bf16 for autocast, or None for plain fp32."""
+    if precision == Precision.FP32:
+        return None
+    if precision == Precision.BF16:
+        return torch.bfloat16
+    if device.type == "cuda":
+        return torch.bfloat16 if torch.cuda.is_bf16_supported() else None
+    return torch.bfloat16 if cpu_has_bf16() else None
