@@ -142,22 +142,27 @@ def test_the_cli_prints_one_line_and_exits_2_on_a_bad_config(tmp_path: Path,
     assert err.count("\n") == 1 and "model.dropout: must be in [0, 1)" in err
 
 
-def test_docs_training_lists_every_key_with_its_default() -> None:
+def test_docs_training_lists_every_key_with_its_default_and_shipped_values() -> None:
     import re
 
     import yaml
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "training.md").read_text(
         encoding="utf-8")
-    for section, values in TrainConfig().to_dict().items():
+    columns = {"default": TrainConfig().to_dict(), "paper": load_config("paper").to_dict(),
+               "cpu": load_config("cpu").to_dict()}
+    for section in columns["default"]:
         if section == "name":
             continue
         assert f"### `{section}`" in text, section
         table = text.split(f"### `{section}`", 1)[1].split("###", 1)[0]
-        rows = dict(re.findall(r"^\| `(\w+)` \| `([^`]*)` \|", table, flags=re.M))
-        assert set(rows) == set(values), section
-        for key, default in values.items():
-            shown = yaml.safe_load(rows[key])
-            if isinstance(shown, str) and isinstance(default, float):
-                shown = float(shown)  # YAML reads 1e-5 (no dot) as text
-            assert shown == default, f"{section}.{key}: docs say {rows[key]}, code {default}"
+        rows = {m[0]: m[1:] for m in re.findall(
+            r"^\| `(\w+)` \| `([^`]*)` \| `([^`]*)` \| `([^`]*)` \|", table, flags=re.M)}
+        assert set(rows) == set(columns["default"][section]), section
+        for key, cells in rows.items():
+            for (column, values), cell in zip(columns.items(), cells, strict=True):
+                shown, value = yaml.safe_load(cell), values[section][key]
+                if isinstance(shown, str) and isinstance(value, float):
+                    shown = float(shown)  # YAML reads 1e-5 (no dot) as text
+                assert shown == value, (f"docs/training.md, {section}.{key}, column "
+                                        f"{column}: {cell}, but the code has {value!r}")

@@ -165,7 +165,7 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
     and labels drawn uniformly); ``train_images_per_s`` is the median run. Then
     ``infer_ms_per_frame``: the median over ``infer_frames`` single-frame predictions
     (after three untimed ones) of a ``camera_hw`` camera frame through ``Predictor`` on
-    the same weights, which runs in fp32 as the runtime does.
+    the same weights, in the config's precision as the runtime (``infer_precision``).
     """
     import torch
 
@@ -206,7 +206,7 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
         for _ in range(steps):
             stepper.step(batch)
         rates.append(b * steps / (time.perf_counter() - t0))
-    precision = {torch.bfloat16: "bf16", None: "fp32"}.get(stepper.dtype, str(stepper.dtype))
+    precision = _precision_name(stepper.dtype)
     parameters = sum(p.numel() for p in model.parameters())
     state = {k: v.cpu() for k, v in model.state_dict().items()}
     del stepper, batch, model
@@ -240,7 +240,7 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
         "train_images_per_s_runs": rates,
         "infer_ms_per_frame": statistics.median(latencies),
         "infer_camera_hw": list(camera_hw),
-        "infer_precision": "fp32",
+        "infer_precision": _precision_name(predictor.dtype),
         "device": str(device),
         "threads": torch.get_num_threads(),
         "cpu_bf16": cpu_has_bf16(),
@@ -248,3 +248,9 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
         "cpus": os.cpu_count(),
         "machine": platform.machine(),
     }
+
+
+def _precision_name(dtype: Any) -> str:
+    """``bf16`` for bf16 autocast, ``fp32`` for none (None)."""
+    return "fp32" if dtype is None else str(dtype).removeprefix("torch.").replace(
+        "bfloat16", "bf16")

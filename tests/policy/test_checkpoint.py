@@ -77,9 +77,12 @@ def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
     assert pred.camera_hw == (32, 96) and pred.input_hw == (16, 48)
     images, purposes = frames(tiny_dataset)
     model, cfg, bins = model_from_checkpoint(load_checkpoint(tiny_run / "best.pt"))
-    with torch.no_grad():
+    # the predictor runs in the training config's precision (bf16 autocast where the
+    # hardware has it), so the reference does too
+    with torch.no_grad(), torch.autocast("cpu", dtype=pred.dtype or torch.float32,
+                                         enabled=pred.dtype is not None):
         logits = model(resize_images(images, 16, 48), torch.as_tensor(purposes))["logits"]
-    torch.testing.assert_close(pred.logits(images, purposes), logits)
+    torch.testing.assert_close(pred.logits(images, purposes), logits.float())
     angles = pred.predict(images, purposes)
     np.testing.assert_allclose(angles, bins.decode(logits, cfg.model.decode).numpy(),
                                atol=1e-4)

@@ -32,6 +32,14 @@ def camera_frames(path: Path, n: int) -> np.ndarray:
         return ds.frames(1)["image"][:n]
 
 
+def rewrite_config(src: Path, dst: Path, *overrides: str) -> Path:
+    """A copy of checkpoint ``src`` whose stored config has ``overrides``."""
+    ck = torch.load(src, weights_only=True)
+    ck["config"] = load_config(ck["config"], list(overrides)).to_dict()
+    torch.save(ck, dst)
+    return dst
+
+
 def test_the_tolerance_is_the_documented_one() -> None:
     assert PROB_TOLERANCE == TOLERANCE
 
@@ -54,8 +62,11 @@ def test_onnxruntime_matches_the_predictor_on_camera_frames(tiny_run: Path, tiny
     assert ins["purpose"].type == "tensor(int64)"
     assert [o.name for o in session.get_outputs()] == ["probs"]
 
-    # The documented runtime recipe: resize the camera frame, cast, feed the purpose.
-    pred = load_predictor(tiny_run / "best.pt", decode=Decode.ARGMAX)
+    # The documented runtime recipe: resize the camera frame, cast, feed the purpose. The
+    # ONNX model is the fp32 network: compare with the predictor of an fp32 config.
+    fp32 = rewrite_config(tiny_run / "best.pt", tmp_path / "fp32.pt", "train.precision=fp32")
+    pred = load_predictor(fp32, decode=Decode.ARGMAX)
+    assert pred.dtype is None
     for n in (1, 7):  # batch sizes other than the exported example's
         images = camera_frames(tiny_dataset, n)
         purposes = np.arange(n, dtype=np.int64) % len(PURPOSE_ORDER)
@@ -68,6 +79,27 @@ def test_onnxruntime_matches_the_predictor_on_camera_frames(tiny_run: Path, tiny
         centers = np.asarray(read_metadata(path)["steering_centers_deg"])
         np.testing.assert_array_equal(centers[probs.argmax(-1)],
                                       pred.predict(images, purposes))
+
+
+def test_the_onnx_model_is_the_network_in_fp32_whatever_the_training_precision(
+        tiny_run: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+    bf16 = rewrite_config(tiny_run / "best.pt", tmp_path / "bf16.pt", "train.precision=bf16")
+    export_onnx(bf16, tmp_path / "m.onnx")
+    pred = load_predictor(bf16)
+    assert pred.dtype == torch.bfloat16
+    images = camera_frames(tiny_dataset, 6)
+    purposes = np.arange(6, dtype=np.int64) % 4
+    session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
+    x = resize_images(images, 16, 48)
+    got = session.run(["probs"], {"image": x.float().numpy(), "purpose": purposes})[0]
+    model = BranchedPolicy(pred.config.model)
+    model.load_state_dict(pred.model.state_dict())
+    with torch.no_grad():
+        ref = torch.softmax(model.eval()(x, torch.as_tensor(purposes))["logits"], -1)
+    assert np.abs(got - ref.numpy()).max() <= TOLERANCE
+    # the bf16 predictor rounds: close to the fp32 probabilities, not equal
+    bf = torch.softmax(pred.logits(images, purposes), -1).numpy()
+    assert 0 < np.abs(got - bf).max() < 0.05
 
 
 def test_the_metadata_describes_the_model(tiny_run: Path, tmp_path: Path) -> None:
@@ -144,6 +176,7 @@ def test_bad_checkpoints_and_failed_checks_write_nothing(tiny_run: Path, tmp_pat
 def test_the_checkpoints_branch_mapping_is_built_in(tiny_run: Path, tiny_dataset: Path,
                                                     tmp_path: Path) -> None:
     ck = torch.load(tiny_run / "best.pt", weights_only=True)
+    ck["config"] = load_config(ck["config"], ["train.precision=fp32"]).to_dict()
     ck["branch_of_purpose"] = {"follow": 3, "straight": 2, "left": 1, "right": 0}
     torch.save(ck, tmp_path / "perm.pt")
     export_onnx(tmp_path / "perm.pt", tmp_path / "perm.onnx")
