@@ -18,7 +18,7 @@ optim:
   lr: 2.0e-3
   weight_decay: 0.0
   batch_size: 64
-  epochs: 8
+  epochs: 3
   schedule: cosine
   warmup_steps: 100
   grad_clip: 5.0

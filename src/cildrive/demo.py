@@ -46,8 +46,8 @@ class DemoPlan:
     overrides: tuple[str, ...] = ()  # --set overrides of the training config
     epochs: int | None = None  # None: the config's
     dagger_rounds: int = 1  # rounds of: the policy drives and the expert labels, fine-tune
-    dagger_episodes: int = 40  # per built-in scene and round
-    dagger_epochs: int = 2  # fine-tuning epochs per round
+    dagger_episodes: int = 30  # per built-in scene and round
+    dagger_epochs: int = 1  # fine-tuning epochs per round
     eval_runs: int = 100  # per scene
     eval_seed: int = 1000  # root seed of the evaluation runs (not the collection's)
     generated_kind: str = "parking_lot"  # the unseen scene
