@@ -63,3 +63,17 @@ def test_dagger_needs_matching_camera(tmp_path: Path, capsys: pytest.CaptureFixt
     err = capsys.readouterr().err
     assert "--height 32 --width 96" in err and err.count("\n") == 1
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_evaluate_decode_override(tmp_path: Path, tiny_run: Path) -> None:
+    from cildrive.sim.scene_io import dump_scene
+    from cildrive.sim.testing import junction
+
+    scene = str(dump_scene(junction(), tmp_path / "junction.yaml"))
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--checkpoint", str(tiny_run / "best.pt"), "--scene", scene,
+                 "--runs", "1", "--seed", "0", "--route-length", "20", "--decode", "argmax",
+                 "--out", str(out), "--no-progress"]) == 0
+    assert json.loads((out / "report.json").read_text())["checkpoint"]["decode"] == "argmax"
+    assert main(["evaluate", "--driver", "expert", "--scene", scene, "--decode", "argmax",
+                 "--out", str(tmp_path / "x")]) == 2

@@ -35,6 +35,9 @@ def _check_driver_choice(args: argparse.Namespace) -> None:
     if args.driver is not None and args.checkpoint is not None:
         raise CildriveError(f"{args.command}: --driver and --checkpoint exclude each other "
                             f"(a checkpoint is driven by the learned policy)")
+    if args.checkpoint is None and args.decode is not None:
+        raise CildriveError(f"{args.command}: --decode applies to a learned policy "
+                            f"(--checkpoint)")
     if args.checkpoint is None and args.filter_cutoff_hz is not None:
         raise CildriveError(f"{args.command}: --filter-cutoff-hz applies to a learned "
                             f"policy (--checkpoint)")
@@ -46,7 +49,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     _check_driver_choice(args)
     report, path = evaluate(args.scene, driver=args.driver, checkpoint=args.checkpoint,
                             runtime_config=_runtime_config(args), device=args.device,
-                            runs=args.runs, seed=args.seed, out_dir=args.out,
+                            decode=args.decode, runs=args.runs, seed=args.seed, out_dir=args.out,
                             batch_size=args.batch_size, render=args.render, force=args.force,
                             sim_overrides=_sim_overrides(args),
                             progress=not args.no_progress)
@@ -70,7 +73,8 @@ def cmd_drive(args: argparse.Namespace) -> int:
 
     out = _out_path(args.output, args.force)
     summary = drive(args.scene, out, driver=args.driver, checkpoint=args.checkpoint,
-                    runtime_config=_runtime_config(args), device=args.device, seed=args.seed,
+                    runtime_config=_runtime_config(args), device=args.device,
+                    decode=args.decode, seed=args.seed,
                     run=args.run, sim_overrides=_sim_overrides(args), scale=args.scale)
     print(f"wrote {out} ({summary['frames']} frames; {summary['description']})")
     return 0
@@ -86,6 +90,8 @@ def _driver_options(q: argparse.ArgumentParser) -> None:
     q.add_argument("--scene", required=True, help="built-in name or scene YAML path")
     q.add_argument("--filter-cutoff-hz", type=float, default=None, metavar="HZ",
                    help="the policy's steering low-pass cut-off (default 2; 0: no filter)")
+    q.add_argument("--decode", choices=("argmax", "expectation"), default=None,
+                   help="how steering classes become an angle (default: the checkpoint's)")
     q.add_argument("--device", default="cpu", help="where the policy runs (cpu, cuda, ...)")
     q.add_argument("--route-length", type=float, default=None, metavar="M",
                    help="route length [m] (default 150)")

@@ -241,8 +241,8 @@ def describe(result: EpisodeResult) -> str:
 
 def drive(scene: str, out: str | os.PathLike[str], *, driver: str | None = None,
           checkpoint: str | os.PathLike[str] | None = None, predictor: Any = None,
-          runtime_config: Any = None, device: str = "cpu", seed: int = 0, run: int = 0,
-          sim_overrides: dict[str, Any] | None = None, scale: int = 2,
+          runtime_config: Any = None, device: str = "cpu", decode: str | None = None,
+          seed: int = 0, run: int = 0, sim_overrides: dict[str, Any] | None = None, scale: int = 2,
           fps: float = FPS) -> dict[str, Any]:
     """Record run ``run`` of ``seed`` as the video ``out``; returns a summary.
 
@@ -264,7 +264,8 @@ def drive(scene: str, out: str | os.PathLike[str], *, driver: str | None = None,
     name = resolve_driver(driver, checkpoint is not None or predictor is not None)
     overrides = dict(sim_overrides or {})
     if name == "policy" and predictor is None:
-        predictor = load_policy(checkpoint, device=device)  # type: ignore[arg-type]
+        predictor = load_policy(checkpoint, device=device,  # type: ignore[arg-type]
+                                decode=decode)
     if predictor is not None:
         overrides["camera"] = policy_camera(predictor, overrides.get("camera"))
     scene_obj = load_scene(scene)

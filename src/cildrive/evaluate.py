@@ -172,15 +172,19 @@ def resolve_driver(driver: str | None, policy_given: bool) -> str:
     return name
 
 
-def load_policy(checkpoint: str | os.PathLike[str], *, device: str = "cpu") -> Any:
-    """The predictor of a checkpoint file; :class:`CheckpointError` if there is none."""
+def load_policy(checkpoint: str | os.PathLike[str], *, device: str = "cpu",
+                decode: str | None = None) -> Any:
+    """The predictor of a checkpoint file; :class:`CheckpointError` if there is none.
+
+    ``decode`` ("argmax" or "expectation") overrides the checkpoint's ``model.decode``.
+    """
     path = Path(checkpoint)
     if not path.is_file():
         reason = "is a folder, not a checkpoint file" if path.is_dir() else "no such file"
         raise CheckpointError(reason, file=str(path))
     from cildrive.policy.predictor import load_predictor
 
-    return load_predictor(path, device=device)
+    return load_predictor(path, device=device, decode=decode)
 
 
 def policy_camera(predictor: Any, camera: Any = None) -> Any:
@@ -199,6 +203,7 @@ def evaluate(
     predictor: Any = None,
     runtime_config: Any = None,
     device: str = "cpu",
+    decode: str | None = None,
     runs: int,
     seed: int,
     out_dir: str | os.PathLike[str],
@@ -239,7 +244,8 @@ def evaluate(
     overrides = dict(sim_overrides or {})
     if name == "policy":
         if predictor is None:
-            predictor = load_policy(checkpoint, device=device)  # type: ignore[arg-type]
+            predictor = load_policy(checkpoint, device=device,  # type: ignore[arg-type]
+                                    decode=decode)
         driver_options.update(predictor=predictor, runtime_config=runtime_config)
         overrides["camera"] = policy_camera(predictor, overrides.get("camera"))
     scene_obj = load_scene(scene)
