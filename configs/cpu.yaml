@@ -11,7 +11,7 @@ model:
   dropout: 0.5
   num_classes: 30
   max_steer_wheel_deg: 540.0
-  decode: expectation
+  decode: argmax
   speed_input: false
   speed_head: false
 optim:

@@ -113,7 +113,7 @@ def test_the_metadata_describes_the_model(tiny_run: Path, tmp_path: Path) -> Non
     assert (meta["input_height"], meta["input_width"]) == (16, 48)
     assert meta["steering_bins"] == SteeringBins().to_dict()
     assert meta["steering_centers_deg"] == SteeringBins().centers_deg.tolist()
-    assert meta["config.name"] == "cpu" and meta["decode"] == "expectation"
+    assert meta["config.name"] == "cpu" and meta["decode"] == "argmax"
     assert load_config(meta["config"]) == load_config("cpu", TINY_SET)
     assert meta["camera_hw"] == [32, 96] and meta["inputs"] == ["image", "purpose"]
     assert meta["checkpoint.epoch"] == 1 and "git_commit" in meta["checkpoint.code_version"]

@@ -92,7 +92,7 @@ def test_the_speed_rule_lowers_the_target_in_proportion_to_the_steering() -> Non
 
 
 def test_the_speed_follows_the_filtered_steering() -> None:
-    d = PolicyDriver(Constant(540.0), RuntimeConfig(), control_dt_s=0.1)
+    d = PolicyDriver(Constant(540.0), RuntimeConfig(filter_cutoff_hz=2.0), control_dt_s=0.1)
     a = 1 - math.exp(-2 * math.pi * 2.0 * 0.1)
     steer, speed = d.act(obs(1))[0]
     assert steer == pytest.approx(a)

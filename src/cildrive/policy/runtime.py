@@ -14,8 +14,9 @@ and ``plan`` the harness offers are ignored; both may be ``None``). Then:
        a = 1 - exp(-2 pi fc dt),    y_k = y_{k-1} + a (x_k - y_{k-1}),
 
    so a step from 0 to 1 gives ``y_k = 1 - exp(-2 pi fc k dt)``. The state starts at 0
-   (wheels straight) on every :meth:`PolicyDriver.reset` of a slot. ``fc`` = 2 Hz by
-   default (a = 0.715 at 10 Hz); ``None`` or 0 turns the filter off (y = x);
+   (wheels straight) on every :meth:`PolicyDriver.reset` of a slot. ``fc`` = 4 Hz by
+   default (a = 0.919 at 10 Hz; 2 Hz, a = 0.715, lagged the cpu policy into more
+   crashes: docs/evaluation.md); ``None`` or 0 turns the filter off (y = x);
 3. the filtered angle, clipped to full lock, is normalised by 540 deg (the action's
    steer in -1 .. 1), and the target speed comes from the paper's rule: 15 km/h,
    lowered in proportion to |filtered steering| down to ``min_speed_mps`` at
@@ -55,7 +56,7 @@ class Predictor(Protocol):
 class RuntimeConfig:
     """How the learned policy's output becomes a command (see the module docstring)."""
 
-    filter_cutoff_hz: float | None = 2.0  # low-pass cut-off; None or 0: no filter
+    filter_cutoff_hz: float | None = 4.0  # low-pass cut-off; None or 0: no filter
     cruise_speed_kmh: float = 15.0  # the paper's target speed when driving straight
     min_speed_mps: float = 1.5  # the floor of the speed rule
     steer_at_floor: float = 1.0  # |normalised steering| where the floor is reached
