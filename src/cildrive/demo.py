@@ -25,7 +25,7 @@ import json
 import os
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -197,8 +197,3 @@ def _write_report(out: Path, rows: Sequence[tuple[str, Path, Path]], plan: DemoP
     ]
     return write_summary_report(out / "report.md", summary, title="cildrive demo",
                                 notes=notes)
-
-
-def quick_plan(plan: DemoPlan = QUICK, **changes: Any) -> DemoPlan:
-    """A plan with some fields changed (for tests and experiments)."""
-    return replace(plan, **changes)

@@ -11,22 +11,21 @@ class CildriveError(Exception):
     """Base of every error cildrive reports to its user as one clear line."""
 
 
-class SceneError(CildriveError):
+class _LocatedError(CildriveError):
+    """An error about a place in a file: ``file: key: reason``."""
+
+    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None):
+        self.file, self.key, self.reason = file, key, reason
+        where = ": ".join(p for p in (file, key) if p)
+        super().__init__(f"{where}: {reason}" if where else reason)
+
+
+class SceneError(_LocatedError):
     """A scene file or scene object is malformed."""
 
-    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None):
-        self.file, self.key, self.reason = file, key, reason
-        where = ": ".join(p for p in (file, key) if p)
-        super().__init__(f"{where}: {reason}" if where else reason)
 
-
-class DatasetError(CildriveError):
+class DatasetError(_LocatedError):
     """A dataset file is missing, malformed, incompatible with a request, or misused."""
-
-    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None):
-        self.file, self.key, self.reason = file, key, reason
-        where = ": ".join(p for p in (file, key) if p)
-        super().__init__(f"{where}: {reason}" if where else reason)
 
 
 class ConfigError(CildriveError):
@@ -37,10 +36,5 @@ class RendererError(CildriveError):
     """The camera renderer cannot start (no OpenGL/EGL context) or was misused."""
 
 
-class CheckpointError(CildriveError):
+class CheckpointError(_LocatedError):
     """A checkpoint file is missing, malformed, or from an incompatible version."""
-
-    def __init__(self, reason: str, *, file: str | None = None, key: str | None = None):
-        self.file, self.key, self.reason = file, key, reason
-        where = ": ".join(p for p in (file, key) if p)
-        super().__init__(f"{where}: {reason}" if where else reason)
