@@ -10,14 +10,14 @@ import math
 import sys
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
-from matplotlib.patches import Polygon as MplPolygon
-
 from cildrive.expert.planner import GlobalPlanner
 from cildrive.expert.purpose import PurposeConfig, PurposeSelector
 from cildrive.purposes import DrivingPurpose
 from cildrive.sim.mapplot import plot_scene
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon as MplPolygon
+
 from cildrive.sim.testing import junction
 
 COLOURS = {DrivingPurpose.FOLLOW: "#2ca02c", DrivingPurpose.STRAIGHT: "#9467bd",

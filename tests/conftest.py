@@ -25,7 +25,7 @@ def tiny_set_args() -> list[str]:
 @pytest.fixture(scope="session")
 def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Three expert episodes (about 320 frames, 96 x 32 camera) through a junction."""
-    from cildrive.collect import CollectRequest, collect
+    from cildrive.rollout.collect import CollectRequest, collect
     from cildrive.sim.scene_io import dump_scene
     from cildrive.sim.testing import junction
 
@@ -40,8 +40,8 @@ def tiny_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
 @pytest.fixture(scope="session")
 def tiny_run(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The folder of a one-epoch training run on ``tiny_dataset`` (read it, never write)."""
-    from cildrive.config import load_config
-    from cildrive.train import train
+    from cildrive.training.config import load_config
+    from cildrive.training.train import train
 
     out = tmp_path_factory.mktemp("tiny_run") / "run"
     train([tiny_dataset], load_config("cpu", TINY_SET), out, progress=False,

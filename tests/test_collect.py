@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cildrive.cli import main
+from cildrive.cli.main import main
 from cildrive.data.reader import Dataset
 
 SMALL = ["--width", "96", "--height", "32", "--route-length", "25", "--no-progress"]

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from cildrive.cli import main
-from cildrive.config import (
-    CONFIG_DIR,
+from cildrive.cli.main import main
+from cildrive.core.errors import ConfigError
+from cildrive.training.config import (
+    SHIPPED_CONFIG_DIR,
     Balance,
     Branching,
     Decode,
@@ -20,7 +21,6 @@ from cildrive.config import (
     shipped_configs,
     to_plain,
 )
-from cildrive.errors import ConfigError
 
 
 def test_the_shipped_configs_and_the_paper_values() -> None:
@@ -102,7 +102,7 @@ def test_a_bad_value_names_the_file_and_the_key(override: str, key: str, reason:
     with pytest.raises(ConfigError) as err:
         load_config("cpu", [override])
     text = str(err.value)
-    assert text.startswith(f"{CONFIG_DIR / 'cpu.yaml'}: "), text
+    assert text.startswith(f"{SHIPPED_CONFIG_DIR / 'cpu.yaml'}: "), text
     assert f": {key}: " in text, text
     assert reason in text, text
 

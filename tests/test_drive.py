@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cildrive.cli import main
-from cildrive.drive import FPS, HOLD_S, drive
-from cildrive.evaluate import evaluate
+from cildrive.cli.main import main
+from cildrive.pipelines.drive import FPS, HOLD_S, drive
+from cildrive.rollout.evaluate import evaluate
 
 HOLD = round(HOLD_S * FPS)
 

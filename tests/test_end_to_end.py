@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cildrive.cli import main
+from cildrive.cli.main import main
 from cildrive.data.reader import open_dataset
 from conftest import tiny_set_args
 

@@ -7,9 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from cildrive.cli import main
-from cildrive.evaluate import metrics
-from cildrive.rollout import EpisodeResult
+from cildrive.cli.main import main
+from cildrive.rollout.evaluate import metrics
+from cildrive.rollout.harness import EpisodeResult
 
 
 def result(run_id: int, outcome: str, *, crash: dict | None = None, completion: float = 1.0,
@@ -67,7 +67,7 @@ def test_cli_evaluate_writes_a_report_and_refuses_to_overwrite(tmp_path, capsys)
     assert report["config"]["sim"]["route_length_m"] == 35.0
     assert report["config"]["sim"]["render"] is False  # the expert needs no camera
     assert report["config"]["sim"]["start_lateral_noise_m"] == 0.3
-    assert report["code_version"]["cildrive"]
+    assert report["code_version"]["version"]
     first = report["per_run"][0]
     assert {"run_id", "seed", "outcome", "crash", "distance_m", "duration_s"} <= set(first)
 
@@ -98,7 +98,7 @@ def test_the_expert_is_good_on_the_built_in_scenes(scene: str) -> None:
     """The issue's bar: at least 99 of 100 seeded runs (perturbed starts, random 150 m
     routes) without a crash. Measured: 100 of 100 on both (docs/expert.md)."""
     from cildrive.expert.driver import ExpertDriver
-    from cildrive.rollout import evaluation_sim_config, run_episodes
+    from cildrive.rollout.harness import evaluation_sim_config, run_episodes
 
     results = run_episodes(scene, lambda sc, cfg: ExpertDriver(sc, cfg.vehicle), runs=100,
                            seed=0, sim_config=evaluation_sim_config(render=False),
@@ -129,8 +129,8 @@ class FakePredictor:
 def test_a_learned_policy_is_evaluated_with_its_camera_and_reported(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from matplotlib.image import imread
 
-    from cildrive.evaluate import evaluate
     from cildrive.policy.runtime import RuntimeConfig
+    from cildrive.rollout.evaluate import evaluate
     from cildrive.sim.scene_io import dump_scene
     from cildrive.sim.testing import corridor
 

@@ -10,9 +10,9 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 
-from cildrive.evaluate import metrics, steering_smoothness
 from cildrive.policy.runtime import PolicyDriver, RuntimeConfig
-from cildrive.rollout import EpisodeResult, run_episodes
+from cildrive.rollout.evaluate import metrics, steering_smoothness
+from cildrive.rollout.harness import EpisodeResult, run_episodes
 from cildrive.sim.camera import CameraConfig
 from cildrive.sim.config import SimConfig
 from cildrive.sim.testing import corridor

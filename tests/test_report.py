@@ -11,10 +11,12 @@ import numpy as np
 import pytest
 from matplotlib.colors import to_rgb
 
-from cildrive.errors import CildriveError, ConfigError
-from cildrive.evaluate import metrics
-from cildrive.purposes import DrivingPurpose
-from cildrive.report import (
+from cildrive.core.errors import CildriveError, ConfigError
+from cildrive.core.purposes import DrivingPurpose
+from cildrive.rollout.evaluate import metrics
+from cildrive.rollout.harness import EpisodeResult
+from cildrive.sim.testing import junction
+from cildrive.viz.report import (
     FIGURE_NAME,
     PURPOSE_COLOUR,
     SummaryRow,
@@ -23,8 +25,6 @@ from cildrive.report import (
     save_trajectory_figure,
     write_summary_report,
 )
-from cildrive.rollout import EpisodeResult
-from cildrive.sim.testing import junction
 
 
 def straight_run(run_id: int, y_m: float, *, crash_at: float | None = None,

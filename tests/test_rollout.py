@@ -8,9 +8,9 @@ from collections import Counter
 import numpy as np
 import pytest
 
+from cildrive.core.purposes import DrivingPurpose
 from cildrive.expert.driver import ExpertDriver
-from cildrive.purposes import DrivingPurpose
-from cildrive.rollout import Driver, EpisodeResult, run_episodes
+from cildrive.rollout.harness import Driver, EpisodeResult, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import (
     Scene,
@@ -160,7 +160,7 @@ def test_bad_arguments_and_nothing_to_do() -> None:
 
 
 def test_a_subset_of_runs_equals_the_same_runs_of_a_full_evaluation() -> None:
-    from cildrive.rollout import evaluation_sim_config
+    from cildrive.rollout.harness import evaluation_sim_config
 
     cfg = evaluation_sim_config(render=False, route_length_m=30.0)
 

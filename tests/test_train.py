@@ -12,15 +12,15 @@ import pytest
 import torch
 import yaml
 
-from cildrive.bench import bench_train
-from cildrive.cli import main
-from cildrive.config import load_config
-from cildrive.data.training import load_frames, split_episodes
-from cildrive.errors import ConfigError
+from cildrive.cli.main import main
+from cildrive.core.errors import ConfigError
+from cildrive.pipelines.bench import bench_train
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.policy.network import BranchedPolicy
-from cildrive.train import Stepper, make_batch, train, validate
+from cildrive.training.config import load_config
+from cildrive.training.frames import load_frames, split_episodes
+from cildrive.training.train import Stepper, make_batch, train, validate
 from conftest import TINY_SET, tiny_set_args
 
 TIMING = ("time_s", "images_per_s")  # the only metrics.csv columns that may differ

@@ -34,7 +34,7 @@ def test_torchrun_with_two_cpu_processes_writes_a_loadable_checkpoint(
     assert proc.stdout.count(f"wrote {out / 'best.pt'}") == 1  # rank 0 alone writes
     ck = load_checkpoint(out / "last.pt")
     _model, cfg, _bins = model_from_checkpoint(ck)
-    assert cfg.model.branching.value == branching and ck["epoch"] == 1
+    assert cfg.branching.value == branching and ck["epoch"] == 1
     assert not any(k.startswith("module.") for k in ck["model"])  # the bare network
     with (out / "metrics.csv").open(newline="") as f:
         (row,) = list(csv.DictReader(f))

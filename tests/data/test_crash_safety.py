@@ -18,11 +18,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cildrive.core.errors import DatasetError
 from cildrive.data.format import INPUT_FIELDS
 from cildrive.data.reader import Dataset
 from cildrive.data.synthetic import synthetic_episode
 from cildrive.data.writer import DatasetWriter
-from cildrive.errors import DatasetError
 
 SHAPE = (32, 96, 3)
 META = {"configs": {"sim": {"dt": 0.1}}, "seeds": {"seed": 11}}

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from cildrive.cli import main
+from cildrive.cli.main import main
+from cildrive.core.errors import DatasetError
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.inspect import format_summary, inspect_dataset
 from cildrive.data.synthetic import synthetic_episode
-from cildrive.data.video import make_video
 from cildrive.data.writer import DatasetWriter
-from cildrive.errors import DatasetError
-from cildrive.purposes import PURPOSE_ORDER
 from cildrive.sim.builtin import narrow_track, parking_lot
+from cildrive.viz.episode_video import make_video
 
 SHAPE = (32, 96, 3)
 LENGTHS = (12, 7, 9)

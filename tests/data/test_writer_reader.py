@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import yaml
 
+from cildrive.core.errors import DatasetError
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.format import (
     EPISODE_DTYPE,
     FRAME_FIELDS,
@@ -22,8 +24,6 @@ from cildrive.data.reader import Dataset, open_dataset
 from cildrive.data.shards import merge_shards
 from cildrive.data.synthetic import bench_writer, synthetic_episode, synthetic_images
 from cildrive.data.writer import DatasetWriter
-from cildrive.errors import DatasetError
-from cildrive.purposes import PURPOSE_ORDER
 from cildrive.sim.builtin import narrow_track, parking_lot
 from cildrive.sim.scene_io import scene_from_dict, scene_to_yaml
 

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 import shapely
 
+from cildrive.core.outcomes import Outcome
 from cildrive.expert.avoidance import AvoidanceConfig, ObstacleMap
 from cildrive.expert.driver import ExpertConfig, ExpertDriver
-from cildrive.expert.planner import GlobalPlanner
-from cildrive.sim.batch import DriveBatch, Outcome
+from cildrive.navigation.planner import GlobalPlanner
+from cildrive.sim.batch import DriveBatch
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import (
     AreaEdits,

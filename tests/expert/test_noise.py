@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.expert.driver import ExpertDriver
 from cildrive.expert.noise import NoiseConfig, SteeringNoise
-from cildrive.rollout import run_episodes
+from cildrive.rollout.harness import run_episodes
 from cildrive.sim.config import SimConfig
 
 DT_S = 0.1

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from cildrive.errors import ConfigError
-from cildrive.expert.planner import GlobalPlanner, command_for
-from cildrive.expert.purpose import PurposeConfig, PurposeSelector
-from cildrive.purposes import DrivingPurpose
+from cildrive.core.errors import ConfigError
+from cildrive.core.purposes import DrivingPurpose
+from cildrive.navigation.planner import GlobalPlanner, command_for
+from cildrive.navigation.purpose import PurposeConfig, PurposeSelector
 from cildrive.sim.scene import Scene
 from cildrive.sim.testing import TEE_ARMS, junction
 

@@ -8,9 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.expert.driver import ExpertConfig, ExpertDriver
-from cildrive.expert.planner import Plan
 from cildrive.expert.pure_pursuit import (
     lookahead_distance,
     lookahead_point,
@@ -19,6 +18,7 @@ from cildrive.expert.pure_pursuit import (
     wheel_from_delta,
 )
 from cildrive.expert.speed import SpeedRule
+from cildrive.navigation.planner import Plan
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.scene import Node, Pose2D, Road, Scene, StartPose
 from cildrive.sim.vehicle import VehicleBatch, VehicleParams

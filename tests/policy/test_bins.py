@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from cildrive.config import Decode
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.policy.bins import SteeringBins
+from cildrive.training.config import Decode
 
 PAPER = SteeringBins()  # 30 classes over +-540 degrees
 

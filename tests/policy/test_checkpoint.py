@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import torch
 
-from cildrive.cli import main
-from cildrive.config import load_config
+from cildrive.cli.main import main
+from cildrive.core.errors import CheckpointError
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.reader import Dataset
-from cildrive.errors import CheckpointError
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import (
     FORMAT_VERSION,
@@ -23,7 +23,7 @@ from cildrive.policy.checkpoint import (
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
 from cildrive.policy.preprocess import resize_images
-from cildrive.purposes import PURPOSE_ORDER
+from cildrive.training.config import load_config
 from conftest import TINY_SET
 
 
@@ -43,7 +43,7 @@ def test_save_then_load_gives_identical_outputs(tmp_path: Path) -> None:
                                                "steering_bins": bins.to_dict()})
     assert [p.name for p in tmp_path.iterdir()] == ["c.pt"]  # no temporary file left
     loaded, cfg2, bins2 = model_from_checkpoint(load_checkpoint(path))
-    assert cfg2 == cfg and bins2 == bins and not loaded.training
+    assert cfg2 == cfg.model and bins2 == bins and not loaded.training
     x = torch.randint(0, 256, (4, 3, 16, 48), dtype=torch.uint8)
     branch = torch.tensor([0, 1, 2, 3])
     with torch.no_grad():
@@ -62,7 +62,7 @@ def test_a_trained_checkpoint_loads_with_weights_only_and_describes_itself(
                                    "width_deg": 36.0}
     assert ck["config"] == load_config("cpu", TINY_SET).to_dict()
     assert ck["epoch"] == 1 and ck["camera_hw"] == [32, 96]
-    assert set(ck["code_version"]) == {"cildrive", "git_commit"}
+    assert set(ck["code_version"]) == {"version", "git_commit", "git_dirty"}
     for key in ("model", "optimizer", "scheduler", "metrics", "history", "best_metric"):
         assert key in ck, key
     assert "val_top1" in ck["metrics"] and len(ck["history"]) == 1
@@ -84,7 +84,7 @@ def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
         logits = model(resize_images(images, 16, 48), torch.as_tensor(purposes))["logits"]
     torch.testing.assert_close(pred.logits(images, purposes), logits.float())
     angles = pred.predict(images, purposes)
-    np.testing.assert_allclose(angles, bins.decode(logits, cfg.model.decode).numpy(),
+    np.testing.assert_allclose(angles, bins.decode(logits, cfg.decode).numpy(),
                                atol=1e-4)
 
 

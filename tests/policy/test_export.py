@@ -11,17 +11,17 @@ import pytest
 import torch
 
 import cildrive.policy.export as export_module
-from cildrive.cli import main
-from cildrive.config import Decode, load_config
+from cildrive.cli.main import main
+from cildrive.core.errors import CheckpointError, CildriveError
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.reader import Dataset
-from cildrive.errors import CheckpointError, CildriveError
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import save_checkpoint
 from cildrive.policy.export import PROB_TOLERANCE, export_onnx, read_metadata
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
 from cildrive.policy.preprocess import resize_images
-from cildrive.purposes import PURPOSE_ORDER
+from cildrive.training.config import Decode, load_config
 from conftest import TINY_SET
 
 TOLERANCE = 1e-4  # the documented parity bound on probabilities, fp32
@@ -92,7 +92,7 @@ def test_the_onnx_model_is_the_network_in_fp32_whatever_the_training_precision(
     session = ort.InferenceSession(str(tmp_path / "m.onnx"), providers=["CPUExecutionProvider"])
     x = resize_images(images, 16, 48)
     got = session.run(["probs"], {"image": x.float().numpy(), "purpose": purposes})[0]
-    model = BranchedPolicy(pred.config.model)
+    model = BranchedPolicy(pred.model_config)
     model.load_state_dict(pred.model.state_dict())
     with torch.no_grad():
         ref = torch.softmax(model.eval()(x, torch.as_tensor(purposes))["logits"], -1)

@@ -7,9 +7,9 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from cildrive.config import Branching, ModelConfig, load_config
+from cildrive.core.purposes import PURPOSE_ORDER, DrivingPurpose
 from cildrive.policy.network import BRANCH_OF_PURPOSE, NUM_BRANCHES, BranchedPolicy
-from cildrive.purposes import PURPOSE_ORDER, DrivingPurpose
+from cildrive.training.config import Branching, ModelConfig, load_config
 
 
 def tiny(branching: Branching, **kw: object) -> BranchedPolicy:

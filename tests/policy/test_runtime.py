@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import cildrive.policy.runtime as runtime_module
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.expert.speed import KMH
 from cildrive.policy.runtime import LowPassFilter, PolicyDriver, RuntimeConfig
 

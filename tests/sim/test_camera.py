@@ -12,7 +12,7 @@ import moderngl
 import numpy as np
 import pytest
 
-from cildrive.errors import ConfigError, RendererError
+from cildrive.core.errors import ConfigError, RendererError
 from cildrive.sim import camera as camera_mod
 from cildrive.sim.camera import Appearance, CameraConfig, Renderer, create_context
 from cildrive.sim.ground import encode, ground_image

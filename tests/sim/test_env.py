@@ -10,8 +10,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import cildrive  # noqa: F401  (registers the envs)
-from cildrive.bench import tracking_actions
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
+from cildrive.pipelines.bench import tracking_actions
 from cildrive.sim.env import CILDriveEnv
 from cildrive.sim.generator import generate_scene
 from cildrive.sim.scene_io import dump_scene

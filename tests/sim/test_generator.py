@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cildrive.errors import SceneError
+from cildrive.core.errors import SceneError
 from cildrive.sim import measure
 from cildrive.sim.generator import generate_scene
 from cildrive.sim.layout import Bump, RingGrid, TrackLayout, build_track

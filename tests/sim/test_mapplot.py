@@ -10,7 +10,7 @@ from matplotlib.colors import to_rgb
 from matplotlib.patches import FancyArrow
 
 from cildrive.sim.builtin import narrow_track, parking_lot
-from cildrive.sim.mapplot import ZONE_COLOUR, new_axes, plot_scene, save_map, to_srgb
+from cildrive.viz.mapplot import ZONE_COLOUR, new_axes, plot_scene, save_map, to_srgb
 
 
 def png_size(path: Path) -> tuple[int, int]:

@@ -10,8 +10,8 @@ from typing import Any
 import pytest
 import yaml
 
-from cildrive.cli import main
-from cildrive.errors import SceneError
+from cildrive.cli.main import main
+from cildrive.core.errors import SceneError
 from cildrive.sim.scene import ArcSegment, ObstacleShape
 from cildrive.sim.scene_io import dump_scene, load_scene, scene_from_dict, scene_to_dict
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.sim.vehicle import PHYSICS_DT_S, VehicleBatch, VehicleParams
 
 DT = PHYSICS_DT_S

@@ -14,40 +14,27 @@ one HDF5 file (schema version :data:`SCHEMA_VERSION`):
 
 from __future__ import annotations
 
-import dataclasses
-import enum
 import json
-import math
-import os
-import subprocess
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from cildrive.errors import DatasetError
-from cildrive.purposes import PURPOSE_ORDER
+from cildrive.core.errors import DatasetError
+from cildrive.core.outcomes import ENDED, OUTCOME_NAMES, Outcome
+from cildrive.core.purposes import PURPOSE_ORDER
+from cildrive.core.units import FULL_LOCK_WHEEL_DEG
 
 FORMAT_NAME = "cildrive-dataset"
 SCHEMA_VERSION = 1
 FRAME_RATE_HZ = 10.0
-STEER_NORM_WHEEL_DEG = 540.0  # full lock at the steering wheel: normalised steering 1.0
+STEER_NORM_WHEEL_DEG = FULL_LOCK_WHEEL_DEG  # [deg] full lock: normalised steering 1.0
 MAX_SPAWN_KEY = 4  # spawn-key entries kept per episode; unused entries are -1
 SCENE_NAME_BYTES = 128
 
 
-class Outcome(enum.IntEnum):
-    """How an episode ended."""
-
-    SUCCESS = 0  # the route was finished
-    CRASH = 1  # a collision with an obstacle or the drivable edge
-    TIMEOUT = 2  # neither, within the time limit
-
-
-OUTCOME_NAMES: tuple[str, ...] = tuple(o.name.lower() for o in Outcome)
 
 
 @dataclass(frozen=True)
@@ -165,12 +152,13 @@ class EpisodeData:
 def parse_outcome(value: Outcome | str | int) -> Outcome:
     """An :class:`Outcome` from itself, its name or its value."""
     try:
-        if isinstance(value, str):
-            return Outcome[value.upper()]
-        return Outcome(int(value))
-    except (KeyError, ValueError):
+        outcome = Outcome.parse(value)
+    except (TypeError, ValueError):
+        outcome = Outcome.RUNNING
+    if outcome not in ENDED:
         raise DatasetError(f"unknown outcome {value!r}; one of {list(OUTCOME_NAMES)}",
                            key="outcome") from None
+    return outcome
 
 
 class EpisodeBuffer:
@@ -227,35 +215,6 @@ class EpisodeBuffer:
 
 
 # ------------------------------------------------------------------------------ metadata
-def to_jsonable(value: Any) -> Any:
-    """Plain JSON types from dataclasses, enums, tuples, paths and numpy values."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, enum.Enum):
-        return to_jsonable(value.value)
-    if isinstance(value, Mapping):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple | set | frozenset):
-        items = sorted(value) if isinstance(value, set | frozenset) else value
-        return [to_jsonable(v) for v in items]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return to_jsonable(value.item())
-    if isinstance(value, Path):
-        return str(value)
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)  # JSON has no inf/nan; keep them readable
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    raise DatasetError(f"cannot store a {type(value).__name__} as JSON", key="metadata")
-
-
-def canonical_json(value: Any) -> str:
-    """Sorted, compact JSON: equal inputs give equal text."""
-    return json.dumps(to_jsonable(value), sort_keys=True, separators=(",", ":"))
-
-
 def first_difference(a: Any, b: Any, path: str = "") -> str | None:
     """The key path of the first place two JSON values differ, with both values."""
     if isinstance(a, dict) and isinstance(b, dict):
@@ -275,27 +234,6 @@ def first_difference(a: Any, b: Any, path: str = "") -> str | None:
                 return found
         return None
     return None if a == b else f"{path or '<root>'}: file has {a!r}, request has {b!r}"
-
-
-def code_version() -> dict[str, str | bool | None]:
-    """``cildrive.__version__`` and, where discoverable, the git commit of the source."""
-    from cildrive import __version__
-
-    out: dict[str, str | bool | None] = {"version": __version__, "git_commit": None,
-                                         "git_dirty": None}
-    try:
-        here = Path(__file__).resolve().parent
-        env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5, env=env)
-        if rev.returncode == 0:
-            out["git_commit"] = rev.stdout.strip()
-            st = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                                cwd=here, capture_output=True, text=True, timeout=5, env=env)
-            out["git_dirty"] = bool(st.stdout.strip()) if st.returncode == 0 else None
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return out
 
 
 PURPOSE_ORDER_JSON = json.dumps(list(PURPOSE_ORDER))

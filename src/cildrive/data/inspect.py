@@ -2,7 +2,7 @@
 
 ``inspect_dataset`` returns plain numbers (what ``cildrive data inspect --json`` prints);
 ``format_summary`` turns them into the text a person reads. The label drawing here is
-shared with :mod:`cildrive.data.video`.
+shared with :mod:`cildrive.viz.episode_video`.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ checks it against :mod:`cildrive.data.format` and exposes only what was committe
 ``episodes`` rows whose checksum holds, in order, and the frames they cover. A file
 whose writer was killed (its HDF5 consistency flag still set) is opened in SWMR read
 mode, which HDF5 allows for such a file; ``clean`` tells the two apart. Any problem
-raises :class:`~cildrive.errors.DatasetError` naming the file, the key and the reason.
+raises :class:`~cildrive.core.errors.DatasetError` naming the file, the key and the reason.
 
 A ``Dataset`` can be pickled (it reopens by path) and reopens itself after a fork, so a
 torch ``DataLoader`` with worker processes can share one.
@@ -26,6 +26,7 @@ import h5py
 import hdf5plugin  # noqa: F401  (registers the LZ4/Zstd/Blosc filters with HDF5)
 import numpy as np
 
+from cildrive.core.errors import DatasetError
 from cildrive.data.format import (
     EPISODE_DTYPE,
     FIELD_BY_NAME,
@@ -36,7 +37,6 @@ from cildrive.data.format import (
     SCHEMA_VERSION,
     row_crc32,
 )
-from cildrive.errors import DatasetError
 
 try:
     import fcntl
@@ -464,5 +464,5 @@ class Dataset:
 
 
 def open_dataset(path: str | os.PathLike[str]) -> Dataset:
-    """Open a dataset for reading; raises :class:`~cildrive.errors.DatasetError`."""
+    """Open a dataset for reading; raises :class:`~cildrive.core.errors.DatasetError`."""
     return Dataset(path)

@@ -12,6 +12,7 @@ import os
 from collections.abc import Sequence
 from pathlib import Path
 
+from cildrive.core.errors import DatasetError
 from cildrive.data.format import first_difference
 from cildrive.data.reader import Dataset
 from cildrive.data.writer import (
@@ -21,7 +22,6 @@ from cildrive.data.writer import (
     _move_no_clobber,
     _tmp_path,
 )
-from cildrive.errors import DatasetError
 
 
 def merge_shards(shards: Sequence[str | os.PathLike[str]], out: str | os.PathLike[str], *,

@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.format import DEFAULT_COMPRESSION, FRAME_RATE_HZ, EpisodeData
 from cildrive.data.writer import DatasetWriter
-from cildrive.purposes import PURPOSE_ORDER
 
 
 def synthetic_images(n: int, image_shape: Sequence[int] = (120, 360, 3),

@@ -34,6 +34,10 @@ import h5py
 import hdf5plugin  # noqa: F401  (registers the LZ4/Zstd/Blosc filters with HDF5)
 import numpy as np
 
+from cildrive.core.errors import DatasetError
+from cildrive.core.io import canonical_json, to_jsonable
+from cildrive.core.provenance import code_version
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.format import (
     DEFAULT_COMPRESSION,
     EPISODE_DTYPE,
@@ -52,17 +56,12 @@ from cildrive.data.format import (
     STEER_NORM_WHEEL_DEG,
     EpisodeBuffer,
     EpisodeData,
-    canonical_json,
-    code_version,
     compression_options,
     first_difference,
     parse_outcome,
     row_crc32,
-    to_jsonable,
 )
 from cildrive.data.reader import Dataset, lock_file
-from cildrive.errors import DatasetError
-from cildrive.purposes import PURPOSE_ORDER
 
 log = logging.getLogger(__name__)
 
@@ -127,7 +126,10 @@ class DatasetWriter:
         if len(self.image_shape) != 3 or self.image_shape[2] != 3 or min(self.image_shape) < 1:
             raise DatasetError(f"image_shape must be (H, W, 3), got {self.image_shape}",
                                file=str(self.path), key="image_shape")
-        meta = to_jsonable(dict(metadata))
+        try:
+            meta = to_jsonable(dict(metadata))
+        except TypeError as exc:
+            raise DatasetError(str(exc), file=str(self.path), key="metadata") from None
         meta.setdefault("command_line", " ".join(sys.argv))
         self.metadata: dict[str, Any] = meta
         self.durable = durable

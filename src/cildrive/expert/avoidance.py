@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.scene import Scene
 from cildrive.sim.vehicle import VehicleParams

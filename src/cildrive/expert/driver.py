@@ -30,9 +30,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
+from cildrive.core.outcomes import Outcome
 from cildrive.expert.avoidance import AvoidanceConfig, AvoidanceProfile, ObstacleMap
-from cildrive.expert.planner import GlobalPlanner, Plan
 from cildrive.expert.pure_pursuit import (
     lookahead_distance,
     lookahead_point,
@@ -41,6 +41,7 @@ from cildrive.expert.pure_pursuit import (
     wheel_from_delta,
 )
 from cildrive.expert.speed import SpeedRule
+from cildrive.navigation.planner import GlobalPlanner, Plan
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.scene import Scene
 from cildrive.sim.vehicle import VehicleParams
@@ -117,7 +118,7 @@ class _Slot:
 class ExpertDriver:
     """Pure pursuit with obstacle avoidance for the vehicles of one batch.
 
-    Follows the driver protocol of :mod:`cildrive.rollout`: ``reset(slot, plan, rng)``
+    Follows the driver protocol of :mod:`cildrive.rollout.harness`: ``reset(slot, plan, rng)``
     and ``act(obs, batch)``. After each :meth:`act`, ``lookahead_xy`` (N, 2) and
     ``shift_m`` (N,) hold the look-ahead points and shifts used, for plots and tests.
     """
@@ -154,7 +155,6 @@ class ExpertDriver:
         zeros for slots whose episode has ended. A slot whose route is not the one of its
         plan (an env reset the expert was not told of, e.g. an autoreset) is planned anew,
         so the expert can drive any env over this scene; ``obs`` is not used."""
-        from cildrive.sim.batch import Outcome
 
         n = batch.n
         poses = batch.vehicles.poses()

@@ -26,7 +26,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 
 
 @dataclass(frozen=True, kw_only=True)

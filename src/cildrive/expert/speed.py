@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 
 KMH = 1.0 / 3.6  # [m/s] per [km/h]
 

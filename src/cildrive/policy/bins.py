@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from cildrive.config import Decode
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
+from cildrive.policy.config import Decode
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -5,9 +5,10 @@ A checkpoint is a dict of plain values and tensors:
 * ``format`` (``"cildrive-checkpoint"``) and ``format_version`` (:data:`FORMAT_VERSION`):
   a file of another format version is refused with a clear message;
 * ``code_version``: the cildrive version and git commit that wrote it;
-* ``config``: the whole training config (:class:`~cildrive.config.TrainConfig`) as plain
-  values; ``steering_bins``: classes, range and width; ``purpose_order`` and
-  ``branch_of_purpose``: which branch serves which driving purpose;
+* ``config``: the whole training config
+  (:class:`~cildrive.training.config.TrainConfig`) as plain values (this layer reads its
+  ``model`` section and precision); ``steering_bins``: classes, range and width;
+  ``purpose_order`` and ``branch_of_purpose``: which branch serves which driving purpose;
 * ``model``: the network's state dict; ``epoch`` (finished epochs), ``metrics`` (the
   validation metrics of that epoch), ``history`` (every epoch's metrics);
 * for resuming: ``optimizer``, ``scheduler``, ``best_metric`` and ``step``.
@@ -24,11 +25,14 @@ from typing import Any
 
 import torch
 
-from cildrive.config import TrainConfig, load_config
-from cildrive.errors import CheckpointError, CildriveError
+from cildrive.core.config import build
+from cildrive.core.errors import CheckpointError, CildriveError
+from cildrive.core.io import atomic_path
+from cildrive.core.provenance import code_version
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
+from cildrive.policy.config import ModelConfig, Precision
 from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
-from cildrive.purposes import PURPOSE_ORDER
 
 FORMAT = "cildrive-checkpoint"
 FORMAT_VERSION = 1
@@ -36,20 +40,13 @@ FORMAT_VERSION = 1
 
 def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path:
     """Write ``state`` (see the module docstring; format fields are added) atomically."""
-    from cildrive.evaluate import code_version
-
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     full = {"format": FORMAT, "format_version": FORMAT_VERSION,
             "code_version": code_version(), "purpose_order": list(PURPOSE_ORDER),
             "branch_of_purpose": dict(BRANCH_OF_PURPOSE), **state}
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
+    with atomic_path(path) as tmp:
         torch.save(full, tmp)
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     return path
 
 
@@ -70,7 +67,8 @@ def load_checkpoint(path: str | os.PathLike[str],
                               key="format")
     version = ck.get("format_version")
     if version != FORMAT_VERSION:
-        made_by = (ck.get("code_version") or {}).get("cildrive", "?")
+        made = ck.get("code_version") if isinstance(ck.get("code_version"), dict) else {}
+        made_by = made.get("version", made.get("cildrive", "?"))
         raise CheckpointError(f"checkpoint format version {version} (written by cildrive "
                               f"{made_by}); this cildrive reads version {FORMAT_VERSION}",
                               file=file, key="format_version")
@@ -85,27 +83,38 @@ def load_checkpoint(path: str | os.PathLike[str],
     return ck
 
 
-def checkpoint_config(ck: dict[str, Any], file: str = "<checkpoint>") -> TrainConfig:
+def checkpoint_model_config(ck: dict[str, Any], file: str = "<checkpoint>"
+                            ) -> tuple[ModelConfig, Precision]:
+    """The network's config (``config.model``) and precision (``config.train.precision``).
+
+    The rest of the training config is the training layer's to read
+    (:func:`cildrive.training.config.checkpoint_config`).
+    """
+    cfg = ck["config"]
     try:
-        return load_config(ck["config"])
-    except CildriveError as exc:
+        if not isinstance(cfg, dict):
+            raise CildriveError("must be a mapping")
+        model = build(ModelConfig, cfg.get("model", {}), "model.")
+        precision = Precision((cfg.get("train") or {}).get("precision", Precision.AUTO.value))
+    except (CildriveError, ValueError) as exc:
         raise CheckpointError(f"its config is not valid here: {exc}", file=file,
                               key="config") from None
+    return model, precision
 
 
 def model_from_checkpoint(ck: dict[str, Any], file: str = "<checkpoint>"
-                          ) -> tuple[BranchedPolicy, TrainConfig, SteeringBins]:
+                          ) -> tuple[BranchedPolicy, ModelConfig, SteeringBins]:
     """The network (weights loaded, in eval mode), its config and its steering bins."""
-    cfg = checkpoint_config(ck, file)
-    model = BranchedPolicy(cfg.model)
+    cfg, _precision = checkpoint_model_config(ck, file)
+    model = BranchedPolicy(cfg)
     try:
         model.load_state_dict(ck["model"])
     except RuntimeError as exc:
         raise CheckpointError(f"weights do not fit the network: {str(exc).splitlines()[0]}",
                               file=file, key="model") from None
     model.eval()
-    bins = SteeringBins(num_classes=cfg.model.num_classes,
-                        max_steer_wheel_deg=cfg.model.max_steer_wheel_deg)
+    bins = SteeringBins(num_classes=cfg.num_classes,
+                        max_steer_wheel_deg=cfg.max_steer_wheel_deg)
     return model, cfg, bins
 
 

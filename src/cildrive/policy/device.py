@@ -11,8 +11,8 @@ from pathlib import Path
 
 import torch
 
-from cildrive.config import Precision
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
+from cildrive.policy.config import Precision
 
 
 def cpu_has_bf16() -> bool:

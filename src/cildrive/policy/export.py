@@ -7,7 +7,7 @@ model is the network of the checkpoint with its branch selection built in:
   (``h`` x ``w``, stored in the metadata). A camera frame (H, W, 3) uint8 is brought there
   by :func:`cildrive.policy.preprocess.resize_images` (the resize training and the
   runtime use), then cast to float32; the model normalises it itself.
-* input ``purpose``: int64 (B,), :class:`~cildrive.purposes.DrivingPurpose` values; the
+* input ``purpose``: int64 (B,), :class:`~cildrive.core.purposes.DrivingPurpose` values; the
   model maps them to branches through the checkpoint's ``branch_of_purpose`` (a constant
   index tensor), so a value outside 0..3 is an error in the runtime.
 * input ``speed``: float32 (B,) [m/s], only for models trained with ``model.speed_input``.
@@ -41,7 +41,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from cildrive.errors import CheckpointError, CildriveError, ConfigError
+from cildrive.core.errors import CheckpointError, CildriveError, ConfigError
+from cildrive.core.provenance import VERSION
 from cildrive.policy.checkpoint import branch_index, load_checkpoint, model_from_checkpoint
 from cildrive.policy.network import BranchedPolicy
 
@@ -83,9 +84,9 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
 
     Returns ``path``, ``opset``, ``checked``, ``max_abs_prob_diff`` and
     ``argmax_agreement`` (None without ``check``), ``tolerance``, ``inputs``, ``outputs``,
-    ``bytes`` and ``metadata``. Raises :class:`~cildrive.errors.CheckpointError` for a bad
+    ``bytes`` and ``metadata``. Raises :class:`~cildrive.core.errors.CheckpointError` for a bad
     checkpoint or a failed export or parity check, and
-    :class:`~cildrive.errors.CildriveError` for an existing output without ``force``.
+    :class:`~cildrive.core.errors.CildriveError` for an existing output without ``force``.
     """
     out = Path(onnx_path)
     if out.is_dir():
@@ -98,9 +99,9 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
     ck = load_checkpoint(checkpoint)
     model, cfg, bins = model_from_checkpoint(ck, file)
     wrapper = OnnxPolicy(model.float(), branch_index(ck)).eval()
-    speed_input = cfg.model.speed_input
+    speed_input = cfg.speed_input
     names = ["image", "purpose", *(["speed"] if speed_input else [])]
-    h, w = cfg.model.input_height, cfg.model.input_width
+    h, w = cfg.input_height, cfg.input_width
     sample = _inputs(2, h, w, speed_input, seed=PARITY_SEED + 1)
 
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -184,14 +185,12 @@ def _parity(wrapper: OnnxPolicy, path: Path, h: int, w: int,
 
 
 def _metadata(ck: dict[str, Any], cfg: Any, bins: Any, names: list[str]) -> dict[str, str]:
-    from cildrive import __version__
-
-    m = cfg.model
+    m = cfg
     values: dict[str, Any] = {
         "cildrive.format": ONNX_FORMAT, "cildrive.format_version": ONNX_FORMAT_VERSION,
-        "cildrive.version": __version__, "checkpoint.code_version": ck.get("code_version"),
-        "checkpoint.epoch": int(ck.get("epoch", 0)), "config.name": cfg.name,
-        "config": cfg.to_dict(), "input_height": m.input_height, "input_width": m.input_width,
+        "cildrive.version": VERSION, "checkpoint.code_version": ck.get("code_version"),
+        "checkpoint.epoch": int(ck.get("epoch", 0)), "config.name": ck["config"].get("name"),
+        "config": ck["config"], "input_height": m.input_height, "input_width": m.input_width,
         "camera_hw": list(ck.get("camera_hw") or (120, 360)),
         "speed_input": m.speed_input, "decode": m.decode.value,
         "steering_bins": bins.to_dict(),

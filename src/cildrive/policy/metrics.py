@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from cildrive.config import Decode
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
-from cildrive.purposes import PURPOSE_ORDER
+from cildrive.policy.config import Decode
 
 
 def steering_metrics(logits: torch.Tensor, steer_wheel_deg: np.ndarray, purposes: np.ndarray,

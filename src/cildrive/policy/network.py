@@ -3,7 +3,7 @@
 The paper's policy ``F_d`` is one function per purpose ``d``, each an InceptionResNetV2
 on the image, 50 % dropout and a fully connected layer to ``n`` steering classes (with a
 softmax, applied in the loss and at decoding). :class:`BranchedPolicy` offers both readings
-of "subdivided by d" (:class:`~cildrive.config.Branching`):
+of "subdivided by d" (:class:`~cildrive.training.config.Branching`):
 
 * ``heads``: one shared backbone and one dropout + linear head per purpose (the branched
   network of Codevilla et al.);
@@ -27,9 +27,9 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from cildrive.config import Branching, ModelConfig
-from cildrive.errors import CheckpointError, ConfigError
-from cildrive.purposes import PURPOSE_ORDER
+from cildrive.core.errors import CheckpointError, ConfigError
+from cildrive.core.purposes import PURPOSE_ORDER
+from cildrive.policy.config import Branching, ModelConfig
 
 log = logging.getLogger(__name__)
 

@@ -16,9 +16,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from cildrive.config import Decode
-from cildrive.errors import CheckpointError
-from cildrive.policy.checkpoint import branch_index, load_checkpoint, model_from_checkpoint
+from cildrive.core.errors import CheckpointError
+from cildrive.policy.checkpoint import (
+    branch_index,
+    checkpoint_model_config,
+    load_checkpoint,
+    model_from_checkpoint,
+)
+from cildrive.policy.config import Decode
 from cildrive.policy.device import autocast_dtype
 from cildrive.policy.preprocess import resize_images
 
@@ -28,21 +33,23 @@ class Predictor:
 
     def __init__(self, ck: dict[str, Any], *, file: str = "<checkpoint>", device: str = "cpu",
                  decode: Decode | None = None):
-        self.model, self.config, self.bins = model_from_checkpoint(ck, file)
+        self.model, self.model_config, self.bins = model_from_checkpoint(ck, file)
+        _, precision = checkpoint_model_config(ck, file)
         self.device = torch.device(device)
         self.model.to(self.device)
-        self.decode = Decode(decode) if decode is not None else self.config.model.decode
+        self.decode = Decode(decode) if decode is not None else self.model_config.decode
         # the training config's precision: bf16 autocast where the hardware has it
-        self.dtype = autocast_dtype(self.config.train.precision, self.device)
+        self.dtype = autocast_dtype(precision, self.device)
         self.branch_of = branch_index(ck).to(self.device)
-        self.input_hw = (self.config.model.input_height, self.config.model.input_width)
+        self.input_hw = (self.model_config.input_height, self.model_config.input_width)
         cam = ck.get("camera_hw") or (120, 360)
         self.camera_hw: tuple[int, int] = (int(cam[0]), int(cam[1]))
         metrics = ck.get("metrics") or {}
         self.info: dict[str, Any] = {
-            "checkpoint": file, "config": self.config.name, "epoch": int(ck.get("epoch", 0)),
-            "backbone": self.config.model.backbone,
-            "branching": self.config.model.branching.value, "decode": self.decode.value,
+            "checkpoint": file, "config": ck["config"].get("name"),
+            "epoch": int(ck.get("epoch", 0)),
+            "backbone": self.model_config.backbone,
+            "branching": self.model_config.branching.value, "decode": self.decode.value,
             "input_hw": list(self.input_hw),
             "precision": str(self.dtype or torch.float32).removeprefix("torch."),
             "val_top1": metrics.get("val_top1"), "code_version": ck.get("code_version"),
@@ -56,7 +63,7 @@ class Predictor:
         p = torch.as_tensor(np.asarray(purposes, dtype=np.int64).reshape(-1),
                             device=self.device)
         speed = None
-        if self.config.model.speed_input:
+        if self.model_config.speed_input:
             speed = torch.as_tensor(np.asarray(speeds_mps, dtype=np.float32).reshape(-1),
                                     device=self.device)
         with torch.autocast(self.device.type, dtype=self.dtype or torch.float32,
@@ -74,7 +81,7 @@ class Predictor:
 
 def load_predictor(path: str | os.PathLike[str], *, device: str = "cpu",
                    decode: Decode | str | None = None) -> Predictor:
-    """The policy of a checkpoint file; raises :class:`~cildrive.errors.CheckpointError`."""
+    """The policy of a checkpoint file; raises :class:`~cildrive.core.errors.CheckpointError`."""
     file = str(Path(path))
     ck = load_checkpoint(path, map_location=device)
     try:

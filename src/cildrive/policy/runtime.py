@@ -34,7 +34,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.expert.speed import KMH, SpeedRule
 
 STEER_NORM_WHEEL_DEG = 540.0  # the action's steer of 1 is this steering-wheel angle
@@ -128,7 +128,7 @@ class LowPassFilter:
 
 
 class PolicyDriver:
-    """A :class:`cildrive.rollout.Driver` from a predictor, for any number of slots.
+    """A :class:`cildrive.rollout.harness.Driver` from a predictor, for any number of slots.
 
     ``control_dt_s`` is the env's control step (0.1 s); ``max_steer_wheel_deg`` is full
     lock and the normaliser of the action's steer (540 deg). After each :meth:`act`,

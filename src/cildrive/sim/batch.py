@@ -14,7 +14,6 @@ are followed along the right branch.
 
 from __future__ import annotations
 
-import enum
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -22,7 +21,8 @@ from typing import Any
 
 import numpy as np
 
-from cildrive.purposes import DrivingPurpose
+from cildrive.core.outcomes import Outcome
+from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.camera import Appearance, Renderer
 from cildrive.sim.collision import CollisionWorld
 from cildrive.sim.config import ActionMode, SimConfig
@@ -38,13 +38,6 @@ PROGRESS_AHEAD_WINDOW_M = 6.0  # how far ahead, beyond the distance driven in a 
 PurposeProvider = Callable[[int, Route, np.ndarray], DrivingPurpose]
 
 
-class Outcome(enum.IntEnum):
-    """How an episode stands."""
-
-    RUNNING = 0
-    SUCCESS = 1  # reached the end of its route without a crash
-    CRASH = 2
-    TIMEOUT = 3
 
 
 @dataclass
@@ -77,7 +70,7 @@ class DriveBatch:
         self.lateral_m = np.zeros(n)
         self.time_s = np.zeros(n)
         self.timeout_s = np.full(n, math.inf)
-        self.outcome = np.zeros(n, dtype=np.int8)
+        self.outcome = np.full(n, Outcome.RUNNING, dtype=np.int8)
         self.purpose = np.zeros(n, dtype=np.int64)
         self.crash: list[dict[str, Any] | None] = [None] * n
         self.start_id: list[str] = [""] * n
@@ -225,7 +218,7 @@ class DriveBatch:
             "route_completion": float(min(self.progress_m[i] / length, 1.0)) if length else 0.0,
             "lateral_error_m": float(self.lateral_m[i]),
             "time_s": float(self.time_s[i]),
-            "outcome": Outcome(int(self.outcome[i])).name.lower(),
+            "outcome": Outcome(int(self.outcome[i])).label,
             "crashed": self.crash[i] is not None,
             "crash": self.crash[i],
             "start": self.start_id[i],

@@ -31,7 +31,7 @@ from importlib import resources
 import moderngl
 import numpy as np
 
-from cildrive.errors import ConfigError, RendererError
+from cildrive.core.errors import ConfigError, RendererError
 from cildrive.sim.gl_layers import Layers
 from cildrive.sim.ground import encode, ground_image
 from cildrive.sim.meshes import draw_commands, ground_mesh, obstacle_mesh

@@ -6,7 +6,7 @@ import enum
 import math
 from dataclasses import dataclass, field
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.sim.camera import CameraConfig
 from cildrive.sim.vehicle import VehicleParams
 

@@ -3,7 +3,7 @@
 Observation (a dict):
     ``image``   uint8 (H, W, 3), the front camera, row 0 at the top
     ``speed``   float32 (1,), the vehicle's speed [m/s]
-    ``purpose`` int in 0..3, the driving purpose (:class:`cildrive.purposes.DrivingPurpose`);
+    ``purpose`` int in 0..3, the driving purpose (:class:`cildrive.core.purposes.DrivingPurpose`);
                 ``follow`` unless a purpose provider is set (``env.unwrapped.batch``)
 Action (float32):
     ``[steer]`` or ``[steer, target_speed_mps]`` (``SimConfig.action_mode``); ``steer`` in
@@ -24,8 +24,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from cildrive.errors import ConfigError
-from cildrive.purposes import DrivingPurpose
+from cildrive.core.errors import ConfigError
+from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.batch import DriveBatch
 from cildrive.sim.camera import CameraConfig
 from cildrive.sim.config import ActionMode, SimConfig

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from cildrive.errors import SceneError
+from cildrive.core.errors import SceneError
 from cildrive.sim.layout import WHITE, YELLOW, Bump, Gate, RingGrid, TrackLayout, build_track
 from cildrive.sim.lot_layout import (
     CAR_PALETTE,

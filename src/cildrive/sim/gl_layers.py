@@ -13,7 +13,7 @@ import ctypes
 import moderngl
 import numpy as np
 
-from cildrive.errors import RendererError
+from cildrive.core.errors import RendererError
 
 __all__ = ["Layers"]
 

@@ -22,7 +22,7 @@ import shapely
 import shapely.affinity
 from shapely.geometry import LineString, Point, Polygon
 
-from cildrive.errors import SceneError
+from cildrive.core.errors import SceneError
 from cildrive.sim import measure
 from cildrive.sim.scene import (
     ArcSegment,

@@ -15,7 +15,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-from cildrive.errors import SceneError
+from cildrive.core.errors import SceneError
 from cildrive.sim import measure
 from cildrive.sim.layout import (
     PLACEMENT_ZONE_MARGIN_M,

@@ -4,7 +4,7 @@ A scene file is checked in two passes. First its structure against the JSON Sche
 ships with the package (``scene.schema.json``, printed by ``cildrive scene schema``); then
 its meaning: unique ids, references to nodes that exist, road ends that meet their nodes,
 polygons that are valid, start poses on the drivable area. Any problem raises one
-:class:`~cildrive.errors.SceneError` naming the file, the key path (``roads[2].width``)
+:class:`~cildrive.core.errors.SceneError` naming the file, the key path (``roads[2].width``)
 and the reason; a scene is either loaded whole or not at all.
 
 The format is described for users in ``docs/scenes.md``.
@@ -25,7 +25,7 @@ import shapely
 import yaml
 from shapely.geometry import Point, Polygon
 
-from cildrive.errors import SceneError
+from cildrive.core.errors import SceneError
 from cildrive.sim.scene import (
     DEFAULT_COLOUR,
     DEFAULT_HEIGHT_M,

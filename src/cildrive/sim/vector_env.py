@@ -21,7 +21,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from cildrive.sim.batch import DriveBatch, Outcome
+from cildrive.core.outcomes import Outcome
+from cildrive.sim.batch import DriveBatch
 from cildrive.sim.config import SimConfig
 from cildrive.sim.env import (
     SceneSource,

@@ -45,7 +45,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 
 PHYSICS_DT_S = 0.02  # default physics step [s]; the env steps 5 of them per 0.1 s control step
 

@@ -1,7 +1,7 @@
 """Recording expert demonstrations: ``cildrive collect``.
 
 The expert drives seeded episodes through the closed-loop harness
-(:func:`cildrive.rollout.run_episodes`) with the camera on; every control step (10 Hz)
+(:func:`cildrive.rollout.harness.run_episodes`) with the camera on; every control step (10 Hz)
 becomes a frame of the dataset (``docs/dataset.md``). Episodes of scene ``j`` get the
 global run ids ``j * episodes .. (j + 1) * episodes - 1``; run ``r`` of a scene draws from
 ``SeedSequence(seed).spawn(episodes)[r]``, so the file depends on the seed and the
@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from cildrive.errors import CildriveError
+from cildrive.core.errors import CildriveError
 
 log = logging.getLogger(__name__)
 
@@ -74,8 +74,8 @@ class CollectRequest:
 
 def _configs(req: CollectRequest) -> dict[str, Any]:
     from cildrive.expert.driver import ExpertConfig
-    from cildrive.expert.purpose import PurposeConfig
-    from cildrive.rollout import evaluation_sim_config
+    from cildrive.navigation.purpose import PurposeConfig
+    from cildrive.rollout.harness import evaluation_sim_config
     from cildrive.sim.camera import CameraConfig
 
     sim = evaluation_sim_config(
@@ -123,7 +123,7 @@ def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_i
     """Drive runs (scene-local ids) of one scene, handing finished episodes to ``sink``."""
     from cildrive.data.writer import RolloutRecorder
     from cildrive.expert.driver import ExpertDriver
-    from cildrive.rollout import run_episodes
+    from cildrive.rollout.harness import run_episodes
     from cildrive.sim.scene_io import load_scene
 
     scene = load_scene(req.scenes[scene_index])

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cildrive.errors import ConfigError
-from cildrive.expert.planner import Plan, wrap_angle
-from cildrive.purposes import DrivingPurpose
+from cildrive.core.errors import ConfigError
+from cildrive.core.purposes import DrivingPurpose
+from cildrive.navigation.planner import Plan, wrap_angle
 
 PROJECT_BACK_M = 3.0  # how far back the progress search looks [m]
 PROJECT_AHEAD_M = 8.0  # and how far ahead

@@ -16,9 +16,9 @@ from typing import Any
 
 import yaml
 
-from cildrive.config import TrainConfig
-from cildrive.errors import ConfigError
+from cildrive.core.errors import ConfigError
 from cildrive.policy.checkpoint import save_checkpoint
+from cildrive.training.config import TrainConfig
 
 log = logging.getLogger(__name__)
 

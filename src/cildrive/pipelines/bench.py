@@ -10,7 +10,7 @@ halves of a step apart (physics with collisions, and rendering with read-back) s
 shortfall can be located.
 
 ``bench train`` (:func:`bench_train`) times the real training step
-(:class:`cildrive.train.Stepper`: autocast by the config's precision, loss, backward,
+(:class:`cildrive.training.train.Stepper`: autocast by the config's precision, loss, backward,
 Adam) on synthetic batches at the config's input and batch size, and the runtime's
 inference path at batch 1 (:class:`cildrive.policy.predictor.Predictor`: resize of a
 camera frame, the network in eval mode, decoding).
@@ -125,7 +125,7 @@ def bench_collect(
     import tempfile
     from pathlib import Path
 
-    from cildrive.collect import CollectRequest, collect
+    from cildrive.rollout.collect import CollectRequest, collect
 
     rates, sizes, frames = [], [], 0
     with tempfile.TemporaryDirectory(prefix="cildrive-bench-") as tmp:
@@ -169,13 +169,13 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
     """
     import torch
 
-    from cildrive.config import load_config
-    from cildrive.errors import ConfigError
+    from cildrive.core.errors import ConfigError
+    from cildrive.core.purposes import PURPOSE_ORDER
     from cildrive.policy.device import cpu_has_bf16, pick_device
     from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
     from cildrive.policy.predictor import Predictor
-    from cildrive.purposes import PURPOSE_ORDER
-    from cildrive.train import Stepper
+    from cildrive.training.config import load_config
+    from cildrive.training.train import Stepper
 
     for name, value, low in (("steps", steps, 1), ("repeats", repeats, 1),
                              ("warmup", warmup, 0), ("infer_frames", infer_frames, 1)):

@@ -29,9 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from cildrive.errors import CildriveError
-from cildrive.purposes import DrivingPurpose
-from cildrive.rollout import Driver, EpisodeResult, evaluation_sim_config, run_episodes
+from cildrive.core.errors import CildriveError
+from cildrive.core.purposes import DrivingPurpose
+from cildrive.rollout.harness import Driver, EpisodeResult, evaluation_sim_config, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
 
@@ -64,7 +64,7 @@ class MapInset:
         from matplotlib.figure import Figure
         from PIL import Image
 
-        from cildrive.sim.mapplot import plot_scene
+        from cildrive.viz.mapplot import plot_scene
 
         fig = Figure(figsize=(width_px / 100, height_px / 100), dpi=100)
         canvas = FigureCanvasAgg(fig)
@@ -246,12 +246,12 @@ def drive(scene: str, out: str | os.PathLike[str], *, driver: str | None = None,
           fps: float = FPS) -> dict[str, Any]:
     """Record run ``run`` of ``seed`` as the video ``out``; returns a summary.
 
-    Drivers as for :func:`cildrive.evaluate.evaluate` (the expert by default, or the
+    Drivers as for :func:`cildrive.rollout.evaluate.evaluate` (the expert by default, or the
     learned policy of ``checkpoint`` or ``predictor`` with ``runtime_config``). The
     summary holds ``path``, ``frames``, ``description`` (one line) and ``run`` (the run's
-    :meth:`~cildrive.rollout.EpisodeResult.summary`). An existing ``out`` is replaced.
+    :meth:`~cildrive.rollout.harness.EpisodeResult.summary`). An existing ``out`` is replaced.
     """
-    from cildrive.evaluate import DRIVERS, load_policy, policy_camera, resolve_driver
+    from cildrive.rollout.evaluate import DRIVERS, load_policy, policy_camera, resolve_driver
     from cildrive.sim.scene_io import load_scene
 
     out = Path(out)

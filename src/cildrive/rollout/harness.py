@@ -13,7 +13,7 @@ batch size, nor on which slot it ran in. Reproduce run ``r`` alone with
 ``SeedSequence(seed, spawn_key=(r,))``.
 
 Per slot, the global planner plans the route the env reset drew, and a
-:class:`~cildrive.expert.purpose.PurposeSelector` decides the driving purpose in the
+:class:`~cildrive.navigation.purpose.PurposeSelector` decides the driving purpose in the
 env's purpose provider, so ``obs["purpose"]`` is the paper's ``d``. With a
 :class:`~cildrive.expert.noise.NoiseConfig`, steering noise is added to what the car
 executes; the driver's own (clean) steering stays the label.
@@ -31,11 +31,12 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 import shapely
 
+from cildrive.core.outcomes import Outcome
+from cildrive.core.purposes import DrivingPurpose
 from cildrive.expert.noise import NoiseConfig, SteeringNoise
-from cildrive.expert.planner import GlobalPlanner, Plan
-from cildrive.expert.purpose import PurposeConfig, PurposeSelector
-from cildrive.purposes import DrivingPurpose
-from cildrive.sim.batch import DriveBatch, Outcome
+from cildrive.navigation.planner import GlobalPlanner, Plan
+from cildrive.navigation.purpose import PurposeConfig, PurposeSelector
+from cildrive.sim.batch import DriveBatch
 from cildrive.sim.config import SimConfig
 from cildrive.sim.env import SceneSource, resolve_scene
 from cildrive.sim.scene import Scene

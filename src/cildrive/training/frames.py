@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from cildrive.core.errors import DatasetError
 from cildrive.data.reader import open_dataset
-from cildrive.errors import DatasetError
 
 CHUNK_FRAMES = 512  # images read and resized at a time
 

@@ -1,7 +1,7 @@
 """Figures and reports of evaluations: the paper's figure 2, report.md, a summary page.
 
 * :func:`plot_trajectories` draws the paper's figure 2 for a set of runs on the scene's
-  map (:func:`cildrive.sim.mapplot.plot_scene`, intersection zones as blue dashed boxes):
+  map (:func:`cildrive.viz.mapplot.plot_scene`, intersection zones as blue dashed boxes):
   every run's trajectory as one red line (``gid="trajectory"``), the driving purpose as
   green dashes along the trajectory wherever it is not *follow*, with a green arrow where
   the purpose switched on pointing the commanded way (straight on, left, right), and each
@@ -28,12 +28,12 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
-from cildrive.purposes import DrivingPurpose
-from cildrive.sim.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene
+from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.scene import Scene
+from cildrive.viz.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene
 
 if TYPE_CHECKING:
-    from cildrive.rollout import EpisodeResult
+    from cildrive.rollout.harness import EpisodeResult
 
 TRAJECTORY_COLOUR = "red"  # the paper's figure 2
 PURPOSE_COLOUR = "#00a651"  # green dashes and arrows
@@ -181,7 +181,7 @@ def evaluation_markdown(report: Mapping[str, Any], *, figure: str | None = FIGUR
     if report["driver"] == "policy" and runtime:
         lines.append("- runtime: " + ", ".join(f"{k} {v}" for k, v in runtime.items()))
     cv = report.get("code_version") or {}
-    lines += [f"- code: cildrive {cv.get('cildrive')}, commit {cv.get('git_commit') or 'n/a'}",
+    lines += [f"- code: cildrive {cv.get('version')}, commit {cv.get('git_commit') or 'n/a'}",
               f"- scene source: `{report.get('scene_source')}`; seed {report['seed']}; "
               f"created {report.get('created_utc')}; wall time "
               f"{_num(report.get('wall_time_s'), '.1f', ' s')}",
@@ -197,7 +197,7 @@ ReportSource = Mapping[str, Any] | str | os.PathLike[str] | None
 class SummaryRow:
     """One scene of a summary: the policy's and the expert's evaluation of it.
 
-    ``policy`` and ``expert`` are a report dict (as :func:`cildrive.evaluate.evaluate`
+    ``policy`` and ``expert`` are a report dict (as :func:`cildrive.rollout.evaluate.evaluate`
     returns it), the path of a ``report.json``, or the folder holding one; ``None``
     leaves that column empty. ``paper_crashes_per_100`` defaults to
     :data:`PAPER_CRASHES_PER_100` for the scene (empty where the paper has no number).
@@ -209,7 +209,7 @@ class SummaryRow:
     paper_crashes_per_100: float | None = None
 
     def __post_init__(self) -> None:
-        from cildrive.errors import ConfigError
+        from cildrive.core.errors import ConfigError
 
         if not isinstance(self.scene, str) or not self.scene:
             raise ConfigError(f"summary row: scene must be a name, got {self.scene!r}")
@@ -224,7 +224,7 @@ def _load(src: ReportSource) -> tuple[dict[str, Any] | None, Path | None]:
     """(report, its folder or None) from a report source."""
     import json
 
-    from cildrive.errors import CildriveError
+    from cildrive.core.errors import CildriveError
 
     if src is None:
         return None, None
@@ -295,7 +295,7 @@ def write_summary_report(out_md: str | os.PathLike[str], rows: Sequence[SummaryR
     completion and steering smoothness, with links to each evaluation's ``report.md``;
     below it, ``notes`` (markdown paragraphs) and each evaluation's figure, linked
     relative to ``out_md``'s folder (only for rows given as paths). Written atomically;
-    returns the path. Raises :class:`cildrive.errors.CildriveError` for an unreadable
+    returns the path. Raises :class:`cildrive.core.errors.CildriveError` for an unreadable
     report.
     """
     out = Path(out_md)

@@ -1,6 +1,6 @@
 """The training side of the command line: ``train``, ``export`` and ``bench train``.
 
-Kept apart from :mod:`cildrive.cli` so that torch is imported only by these commands.
+Kept apart from :mod:`cildrive.cli.main` so that torch is imported only by these commands.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Any
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from cildrive.config import load_config
-    from cildrive.train import train
+    from cildrive.training.config import load_config
+    from cildrive.training.train import train
 
     if args.resume and (args.config or args.set):
         config = load_config(args.config or "cpu", args.set or ())  # must match the stored
@@ -42,7 +42,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_train(args: argparse.Namespace) -> int:
-    from cildrive.bench import bench_train
+    from cildrive.pipelines.bench import bench_train
 
     result: dict[str, Any] = bench_train(args.config, overrides=args.set or (),
                                          steps=args.steps, repeats=args.repeats,
@@ -58,7 +58,7 @@ def cmd_bench_train(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from cildrive.demo import FULL, QUICK, run_demo
+    from cildrive.pipelines.demo import FULL, QUICK, run_demo
 
     plan = QUICK if args.quick else FULL
     run_demo(args.out, plan=plan, force=args.force, progress=not args.no_progress)

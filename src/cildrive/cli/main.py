@@ -1,7 +1,7 @@
 """The ``cildrive`` command line: ``cildrive <noun|verb> ...``, ``--help`` on every level.
 
 Heavy modules are imported inside the commands, so that ``cildrive --help`` is quick.
-Errors in user input (:class:`cildrive.errors.CildriveError`) print one line on stderr
+Errors in user input (:class:`cildrive.core.errors.CildriveError`) print one line on stderr
 and exit with status 2; nothing is left half-written.
 """
 
@@ -13,8 +13,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from cildrive import __version__
-from cildrive.errors import CildriveError
+from cildrive.core.errors import CildriveError
+from cildrive.core.provenance import VERSION as __version__
 
 EXIT_USAGE = 2
 
@@ -93,8 +93,8 @@ def cmd_scene_schema(args: argparse.Namespace) -> int:
 
 
 def cmd_scene_show(args: argparse.Namespace) -> int:
-    from cildrive.sim.mapplot import save_map
     from cildrive.sim.scene_io import load_scene
+    from cildrive.viz.mapplot import save_map
 
     scene = load_scene(args.scene)
     out = Path(args.output)
@@ -137,7 +137,7 @@ def cmd_data_inspect(args: argparse.Namespace) -> int:
 
 
 def cmd_data_video(args: argparse.Namespace) -> int:
-    from cildrive.data.video import make_video
+    from cildrive.viz.episode_video import make_video
 
     out = _out_path(args.output, args.force)
     make_video(args.dataset, args.episode, out, scale=args.scale)
@@ -147,7 +147,7 @@ def cmd_data_video(args: argparse.Namespace) -> int:
 
 # ------------------------------------------------------------------------------ bench
 def cmd_bench_sim(args: argparse.Namespace) -> int:
-    from cildrive.bench import bench_sim
+    from cildrive.pipelines.bench import bench_sim
 
     result = bench_sim(scene=args.scene, envs=args.envs, steps=args.steps,
                        repeats=args.repeats, width=args.width, height=args.height)
@@ -162,7 +162,7 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
 
 
 def cmd_bench_collect(args: argparse.Namespace) -> int:
-    from cildrive.bench import bench_collect
+    from cildrive.pipelines.bench import bench_collect
 
     result = bench_collect(scene=args.scene, episodes=args.episodes, repeats=args.repeats,
                            workers=args.workers, batch_size=args.batch_size,
@@ -178,7 +178,7 @@ def cmd_bench_collect(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- collect
 def cmd_collect(args: argparse.Namespace) -> int:
-    from cildrive.collect import CollectRequest, collect
+    from cildrive.rollout.collect import CollectRequest, collect
 
     if args.resume and args.force:
         raise CildriveError("collect: --resume and --force exclude each other")
@@ -307,12 +307,12 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
     q.set_defaults(func=cmd_collect)
 
-    from cildrive.cli_eval import add_commands as add_eval_commands
+    from cildrive.cli.driving import add_commands as add_eval_commands
 
     add_eval_commands(sub)
 
 
-    from cildrive.cli_train import add_commands
+    from cildrive.cli.training import add_commands
 
     add_commands(sub, bs)
     return p

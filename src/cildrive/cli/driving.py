@@ -1,6 +1,6 @@
 """The evaluation side of the command line: ``evaluate`` and ``drive``.
 
-Kept apart from :mod:`cildrive.cli` (as :mod:`cildrive.cli_train` is) to keep both
+Kept apart from :mod:`cildrive.cli.main` (as :mod:`cildrive.cli.training` is) to keep both
 modules small; the heavy modules are still imported inside the commands.
 """
 
@@ -10,7 +10,7 @@ import argparse
 import json
 from typing import Any
 
-from cildrive.errors import CildriveError
+from cildrive.core.errors import CildriveError
 
 EVAL_DRIVERS = ("expert",)  # by name; the learned policy comes with --checkpoint
 
@@ -44,7 +44,7 @@ def _check_driver_choice(args: argparse.Namespace) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from cildrive.evaluate import evaluate, format_summary
+    from cildrive.rollout.evaluate import evaluate, format_summary
 
     _check_driver_choice(args)
     report, path = evaluate(args.scene, driver=args.driver, checkpoint=args.checkpoint,
@@ -66,10 +66,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_drive(args: argparse.Namespace) -> int:
-    from cildrive.drive import drive
+    from cildrive.pipelines.drive import drive
 
     _check_driver_choice(args)
-    from cildrive.cli import _out_path
+    from cildrive.cli.main import _out_path
 
     out = _out_path(args.output, args.force)
     summary = drive(args.scene, out, driver=args.driver, checkpoint=args.checkpoint,

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cildrive.purposes import DrivingPurpose
+from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.roadgraph import RoadGraph, Route
 from cildrive.sim.scene import Intersection, Scene
 

@@ -1,7 +1,7 @@
 """Closed-loop evaluation: seeded runs of a driver, their metrics, and the report files.
 
 ``cildrive evaluate (--checkpoint C | --driver expert) --scene SCENE --runs 100 --seed K
---out DIR`` drives ``runs`` episodes with :func:`cildrive.rollout.run_episodes`
+--out DIR`` drives ``runs`` episodes with :func:`cildrive.rollout.harness.run_episodes`
 (perturbed starts, random routes) and writes, into ``DIR``:
 
 * ``report.json`` (written last, so its presence means the others are complete):
@@ -24,9 +24,9 @@
     names the other two files;
 
 * ``report.md``: the metrics as a table, the figure, the crashes
-  (:func:`cildrive.report.evaluation_markdown`);
+  (:func:`cildrive.viz.report.evaluation_markdown`);
 * ``trajectories.png``: the paper's figure 2 for these runs
-  (:func:`cildrive.report.plot_trajectories`).
+  (:func:`cildrive.viz.report.plot_trajectories`).
 
 Drivers are chosen by name from :data:`DRIVERS`: ``expert`` (privileged, no camera), and
 ``policy``, a learned policy from a checkpoint (or a predictor object) run by
@@ -41,7 +41,6 @@ import enum
 import json
 import math
 import os
-import subprocess
 import time
 from collections import Counter
 from collections.abc import Callable, Sequence
@@ -50,12 +49,12 @@ from typing import Any
 
 import numpy as np
 
-from cildrive import __version__
-from cildrive.errors import CheckpointError, CildriveError
-from cildrive.report import FIGURE_NAME
-from cildrive.rollout import Driver, EpisodeResult, evaluation_sim_config, run_episodes
+from cildrive.core.errors import CheckpointError, CildriveError
+from cildrive.core.provenance import code_version
+from cildrive.rollout.harness import Driver, EpisodeResult, evaluation_sim_config, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
+from cildrive.viz.report import FIGURE_NAME
 
 REPORT_NAME = "report.json"
 MARKDOWN_NAME = "report.md"
@@ -82,20 +81,6 @@ DRIVERS: dict[str, tuple[Callable[..., Driver], bool]] = {
     "expert": (_expert, False),
     "policy": (_policy, True),
 }
-
-
-def code_version() -> dict[str, Any]:
-    """``cildrive.__version__`` and, where the code is a git checkout, its commit."""
-    commit = None
-    try:
-        here = Path(__file__).resolve().parent
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5, check=False)
-        if out.returncode == 0:
-            commit = out.stdout.strip() or None
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return {"cildrive": __version__, "git_commit": commit}
 
 
 def steering_travel(result: EpisodeResult) -> tuple[float, float]:
@@ -223,10 +208,10 @@ def evaluate(
     (:class:`cildrive.policy.runtime.RuntimeConfig`; default: the paper's). The camera is
     rendered at the predictor's ``camera_hw``. ``scene`` is a built-in name or a scene
     file. ``render=None`` renders only for drivers that look at the camera (not the
-    expert). ``sim_overrides`` go over :func:`cildrive.rollout.evaluation_sim_config`
+    expert). ``sim_overrides`` go over :func:`cildrive.rollout.harness.evaluation_sim_config`
     (e.g. ``route_length_m``). Nothing is written unless every run finished.
     """
-    from cildrive.expert.purpose import PurposeConfig
+    from cildrive.navigation.purpose import PurposeConfig
     from cildrive.sim.scene_io import load_scene, scene_to_dict
 
     name = resolve_driver(driver, checkpoint is not None or predictor is not None)
@@ -295,7 +280,7 @@ def evaluate(
 def write_evaluation(report: dict[str, Any], results: Sequence[EpisodeResult], scene: Scene,
                      path: Path) -> None:
     """The figure, report.md, then report.json (last: it vouches for the other two)."""
-    from cildrive.report import evaluation_markdown, save_trajectory_figure
+    from cildrive.viz.report import evaluation_markdown, save_trajectory_figure
 
     path.parent.mkdir(parents=True, exist_ok=True)
     title = (f"{report['scene']}: {report['driver']}, {report['runs']} runs, "

@@ -32,15 +32,15 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from cildrive.config import Balance, Branching, TrainConfig, load_config, to_plain
-from cildrive.data.training import FrameTable, load_frames, split_episodes
-from cildrive.errors import CheckpointError, ConfigError
+from cildrive.core.errors import CheckpointError, ConfigError
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.policy.device import autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
-from cildrive.purposes import PURPOSE_ORDER
+from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
+from cildrive.training.frames import FrameTable, load_frames, split_episodes
 
 log = logging.getLogger(__name__)
 
@@ -210,7 +210,7 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 
     ``epochs`` overrides the config's ``optim.epochs`` (e.g. to extend a resumed run).
     """
-    from cildrive.policy.output import RunFiles
+    from cildrive.training.run_dir import RunFiles
 
     if say is None:
         def say(text: str) -> None:

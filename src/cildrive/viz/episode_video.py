@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cildrive.core.errors import DatasetError
 from cildrive.data.format import FRAME_RATE_HZ, STEER_NORM_WHEEL_DEG
 from cildrive.data.inspect import labelled_frame
 from cildrive.data.reader import Dataset
-from cildrive.errors import DatasetError
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
