@@ -10,7 +10,7 @@ import pytest
 
 from cildrive.cli.main import main
 from cildrive.pipelines.drive import FPS, HOLD_S, drive
-from cildrive.rollout.evaluate import evaluate
+from cildrive.pipelines.evaluate import evaluate
 
 HOLD = round(HOLD_S * FPS)
 

@@ -130,7 +130,7 @@ def test_a_learned_policy_is_evaluated_with_its_camera_and_reported(tmp_path) ->
     from matplotlib.image import imread
 
     from cildrive.policy.runtime import RuntimeConfig
-    from cildrive.rollout.evaluate import evaluate
+    from cildrive.pipelines.evaluate import evaluate
     from cildrive.sim.scene_io import dump_scene
     from cildrive.sim.testing import corridor
 

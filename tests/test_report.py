@@ -16,8 +16,9 @@ from cildrive.core.purposes import DrivingPurpose
 from cildrive.rollout.evaluate import metrics
 from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.testing import junction
+from cildrive.rollout.evaluate import FIGURE_NAME
 from cildrive.viz.report import (
-    FIGURE_NAME,
+
     PURPOSE_COLOUR,
     SummaryRow,
     evaluation_markdown,

@@ -10,6 +10,12 @@ import argparse
 import json
 from typing import Any
 
+from cildrive.cli.common import (
+    add_config_options,
+    flag_overrides,
+    out_path,
+    print_config,
+)
 from cildrive.core.errors import CildriveError
 
 EVAL_DRIVERS = ("expert",)  # by name; the learned policy comes with --checkpoint
@@ -43,16 +49,36 @@ def _check_driver_choice(args: argparse.Namespace) -> None:
                             f"policy (--checkpoint)")
 
 
+def _evaluation_config(args: argparse.Namespace) -> Any:
+    """The EvaluationConfig of ``--config``, ``--set`` and the flags (which win)."""
+    from cildrive.rollout.settings import EvaluationConfig, load_settings
+
+    flags = flag_overrides([
+        ("runs", args.runs), ("seed", args.seed), ("batch_size", args.batch_size),
+        ("render", args.render), ("sim.route_length_m", args.route_length),
+        ("sim.start_lateral_noise_m", args.start_lateral_noise),
+        ("sim.start_yaw_noise_rad", args.start_yaw_noise),
+        ("runtime.filter_cutoff_hz", args.filter_cutoff_hz)])
+    return load_settings(EvaluationConfig, args.config, [*args.overrides, *flags])
+
+
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from cildrive.rollout.evaluate import evaluate, format_summary
+    from cildrive.pipelines.evaluate import evaluate
+    from cildrive.rollout.evaluate import format_summary
 
     _check_driver_choice(args)
+    cfg = _evaluation_config(args)
+    if args.print_config:
+        print_config(cfg)
+        return 0
+    if args.out is None:
+        raise CildriveError("evaluate: --out DIR is required")
     report, path = evaluate(args.scene, driver=args.driver, checkpoint=args.checkpoint,
-                            runtime_config=_runtime_config(args), device=args.device,
-                            decode=args.decode, runs=args.runs, seed=args.seed, out_dir=args.out,
-                            batch_size=args.batch_size, render=args.render, force=args.force,
-                            sim_overrides=_sim_overrides(args),
-                            progress=not args.no_progress)
+                            runtime_config=cfg.runtime, device=args.device,
+                            decode=args.decode, runs=cfg.runs, seed=cfg.seed, out_dir=args.out,
+                            batch_size=cfg.batch_size, render=cfg.render, force=args.force,
+                            sim_config=cfg.sim, purpose_config=cfg.purpose,
+                            expert_config=cfg.expert, progress=not args.no_progress)
     files = [path.parent / report["files"][k] for k in ("markdown", "figure")]
     if args.json:
         skip = ("per_run", "config", "scene_definition")
@@ -69,9 +95,7 @@ def cmd_drive(args: argparse.Namespace) -> int:
     from cildrive.pipelines.drive import drive
 
     _check_driver_choice(args)
-    from cildrive.cli.main import _out_path
-
-    out = _out_path(args.output, args.force)
+    out = out_path(args.output, args.force)
     summary = drive(args.scene, out, driver=args.driver, checkpoint=args.checkpoint,
                     runtime_config=_runtime_config(args), device=args.device,
                     decode=args.decode, seed=args.seed,
@@ -89,7 +113,7 @@ def _driver_options(q: argparse.ArgumentParser) -> None:
                         "expert)")
     q.add_argument("--scene", required=True, help="built-in name or scene YAML path")
     q.add_argument("--filter-cutoff-hz", type=float, default=None, metavar="HZ",
-                   help="the policy's steering low-pass cut-off (default 2; 0: no filter)")
+                   help="the policy's steering low-pass cut-off (default 4; 0: no filter)")
     q.add_argument("--decode", choices=("argmax", "expectation"), default=None,
                    help="how steering classes become an angle (default: the checkpoint's)")
     q.add_argument("--device", default="cpu", help="where the policy runs (cpu, cuda, ...)")
@@ -102,10 +126,12 @@ def add_commands(sub: Any) -> None:
     q = sub.add_parser("evaluate", help="closed-loop runs of a driver; writes DIR/report.json, "
                        "report.md and a trajectory figure")
     _driver_options(q)
-    q.add_argument("--runs", type=int, default=100, help="seeded episodes")
-    q.add_argument("--seed", type=int, default=0, help="root seed of all runs")
-    q.add_argument("--out", required=True, metavar="DIR", help="folder for the report files")
-    q.add_argument("--batch-size", type=int, default=16, help="vehicles driven together")
+    q.add_argument("--runs", type=int, default=None, help="seeded episodes (default 100)")
+    q.add_argument("--seed", type=int, default=None, help="root seed of all runs (default 0)")
+    q.add_argument("--out", default=None, metavar="DIR",
+                   help="folder for the report files (required)")
+    q.add_argument("--batch-size", type=int, default=None,
+                   help="vehicles driven together (default 16)")
     q.add_argument("--render", action=argparse.BooleanOptionalAction, default=None,
                    help="render the camera (default: only for drivers that look at it, "
                         "so not for the expert)")
@@ -116,6 +142,7 @@ def add_commands(sub: Any) -> None:
     q.add_argument("--force", action="store_true", help="overwrite an existing report")
     q.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_config_options(q, "evaluation (sim, expert, purpose, runtime, runs, seed)")
     q.set_defaults(func=cmd_evaluate)
 
     q = sub.add_parser("drive", help="record one run as .mp4 or .gif: camera, map inset, "

@@ -12,28 +12,20 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
+from cildrive.cli.common import (
+    EXIT_USAGE,
+    add_config_options,
+    flag_overrides,
+    out_path,
+    print_config,
+    save_png,
+)
+from cildrive.cli.driving import add_commands as add_eval_commands
+from cildrive.cli.training import add_commands as add_train_commands
 from cildrive.core.errors import CildriveError
 from cildrive.core.provenance import VERSION as __version__
-
-EXIT_USAGE = 2
-
-
-def _out_path(path: str, force: bool) -> Path:
-    out = Path(path)
-    if out.exists() and not force:
-        raise CildriveError(f"{out}: exists; pass --force to overwrite it")
-    if not out.parent.exists():
-        raise CildriveError(f"{out}: the folder {out.parent} does not exist")
-    return out
-
-
-def _save_png(image, path: Path) -> None:  # type: ignore[no-untyped-def]
-    from PIL import Image
-
-    tmp = path.with_name(path.name + ".tmp.png")
-    Image.fromarray(image).save(tmp)
-    tmp.replace(path)
 
 
 # ------------------------------------------------------------------------------ scene
@@ -68,7 +60,7 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
     from cildrive.sim.generator import generate_scene
     from cildrive.sim.scene_io import dump_scene
 
-    out = _out_path(args.output, args.force)
+    out = out_path(args.output, args.force)
     scene = generate_scene(args.kind, args.seed)
     dump_scene(scene, out, force=True)
     print(f"wrote {out} ({scene.name}: {len(scene.roads)} roads, "
@@ -79,7 +71,7 @@ def cmd_scene_generate(args: argparse.Namespace) -> int:
 def cmd_scene_export(args: argparse.Namespace) -> int:
     from cildrive.sim.scene_io import dump_scene, load_scene
 
-    out = _out_path(args.output, args.force)
+    out = out_path(args.output, args.force)
     dump_scene(load_scene(args.scene), out, force=True)
     print(f"wrote {out}")
     return 0
@@ -121,7 +113,7 @@ def cmd_scene_camera(args: argparse.Namespace) -> int:
             renderer.set_appearance(0, Appearance.random(rng))
         image = renderer.render(start.pose.as_array()[None])[0]
     out = Path(args.output)
-    _save_png(image, out)
+    save_png(image, out)
     print(f"wrote {out} ({args.width}x{args.height}, start {start.id!r})")
     return 0
 
@@ -130,7 +122,7 @@ def cmd_scene_camera(args: argparse.Namespace) -> int:
 def cmd_data_inspect(args: argparse.Namespace) -> int:
     from cildrive.data.inspect import format_summary, inspect_dataset
 
-    montage = _out_path(args.montage, args.force) if args.montage else None
+    montage = out_path(args.montage, args.force) if args.montage else None
     summary = inspect_dataset(args.dataset, montage, montage_frames=args.frames, seed=args.seed)
     print(json.dumps(summary) if args.json else format_summary(summary))
     return 0
@@ -139,7 +131,7 @@ def cmd_data_inspect(args: argparse.Namespace) -> int:
 def cmd_data_video(args: argparse.Namespace) -> int:
     from cildrive.viz.episode_video import make_video
 
-    out = _out_path(args.output, args.force)
+    out = out_path(args.output, args.force)
     make_video(args.dataset, args.episode, out, scale=args.scale)
     print(f"wrote {out}")
     return 0
@@ -177,19 +169,40 @@ def cmd_bench_collect(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- collect
+def _collection_config(args: argparse.Namespace) -> Any:
+    """The CollectionConfig of ``--config``, ``--set`` and the flags (which win)."""
+    from cildrive.rollout.settings import CollectionConfig, load_settings
+
+    noise = None
+    if args.noise or args.noise_probability is not None:
+        noise = {} if args.noise_probability is None else {
+            "episode_probability": args.noise_probability}
+    flags = flag_overrides([
+        ("workers", args.workers), ("batch_size", args.batch_size),
+        ("expert_share", args.expert_share), ("sim.route_length_m", args.route_length),
+        ("sim.camera.width", args.width), ("sim.camera.height", args.height),
+        ("noise", noise)])
+    return load_settings(CollectionConfig, args.config, [*args.overrides, *flags])
+
+
 def cmd_collect(args: argparse.Namespace) -> int:
     from cildrive.rollout.collect import CollectRequest, collect
 
     if args.resume and args.force:
         raise CildriveError("collect: --resume and --force exclude each other")
+    cfg = _collection_config(args)
+    if args.print_config:
+        print_config(cfg)
+        return 0
+    missing = [f"--{k}" for k in ("scene", "episodes", "seed", "out") if getattr(args, k) is None]
+    if missing:
+        raise CildriveError(f"collect: {', '.join(missing)} required")
     req = CollectRequest(
         scenes=tuple(args.scene), episodes=args.episodes, seed=args.seed, out=args.out,
-        workers=args.workers, batch_size=args.batch_size,
+        workers=cfg.workers, batch_size=cfg.batch_size,
         mode="resume" if args.resume else ("force" if args.force else "create"),
-        noise=args.noise or args.noise_probability is not None,
-        noise_probability=args.noise_probability, checkpoint=args.checkpoint,
-        expert_share=args.expert_share, route_length_m=args.route_length,
-        width=args.width, height=args.height, progress=not args.no_progress,
+        checkpoint=args.checkpoint, expert_share=cfg.expert_share,
+        progress=not args.no_progress, settings=cfg,
     )
     summary = collect(req)
     print(f"wrote {summary['path']} ({summary['episodes']} episodes, {summary['frames']} "
@@ -284,37 +297,40 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_bench_collect)
 
     q = sub.add_parser("collect", help="record expert demonstrations to an HDF5 dataset")
-    q.add_argument("--scene", action="append", required=True,
-                   help="built-in name or scene YAML path; repeat for several scenes")
-    q.add_argument("--episodes", type=int, required=True, help="episodes per scene")
-    q.add_argument("--seed", type=int, required=True, help="root seed of all episodes")
-    q.add_argument("--out", required=True, help="the .h5 file to write")
-    q.add_argument("--workers", type=int, default=1, help="parallel driving processes")
-    q.add_argument("--batch-size", type=int, default=8, help="vehicles driven together")
+    q.add_argument("--scene", action="append", default=None,
+                   help="built-in name or scene YAML path; repeat for several scenes "
+                        "(required)")
+    q.add_argument("--episodes", type=int, default=None, help="episodes per scene (required)")
+    q.add_argument("--seed", type=int, default=None, help="root seed of all episodes "
+                   "(required)")
+    q.add_argument("--out", default=None, help="the .h5 file to write (required)")
+    q.add_argument("--workers", type=int, default=None,
+                   help="parallel driving processes (default 1)")
+    q.add_argument("--batch-size", type=int, default=None,
+                   help="vehicles driven together (default 8)")
     q.add_argument("--noise", action="store_true",
                    help="inject steering noise (labels stay the expert's clean steering)")
     q.add_argument("--noise-probability", type=float, default=None, metavar="P",
                    help="share of episodes with noise (implies --noise; default 0.2)")
     q.add_argument("--checkpoint", default=None,
                    help="DAgger: this trained policy drives while the expert labels")
-    q.add_argument("--expert-share", type=float, default=0.0, metavar="P",
+    q.add_argument("--expert-share", type=float, default=None, metavar="P",
                    help="with --checkpoint: share of episodes the expert drives instead")
-    q.add_argument("--route-length", type=float, default=150.0, metavar="M")
-    q.add_argument("--width", type=int, default=360)
-    q.add_argument("--height", type=int, default=120)
+    q.add_argument("--route-length", type=float, default=None, metavar="M",
+                   help="route length [m] (default 150)")
+    q.add_argument("--width", type=int, default=None, help="camera width [px] (default 360)")
+    q.add_argument("--height", type=int, default=None,
+                   help="camera height [px] (default 120)")
     q.add_argument("--resume", action="store_true", help="continue a partial file")
     q.add_argument("--force", action="store_true", help="replace an existing file")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_config_options(q, "collection (sim, expert, purpose, noise, workers)")
     q.set_defaults(func=cmd_collect)
-
-    from cildrive.cli.driving import add_commands as add_eval_commands
 
     add_eval_commands(sub)
 
 
-    from cildrive.cli.training import add_commands
-
-    add_commands(sub, bs)
+    add_train_commands(sub, bs)
     return p
 
 

@@ -64,15 +64,17 @@ def read_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
 
 def load_typed(cls: type[T], source: str | os.PathLike[str] | Mapping[str, Any] | None,
                overrides: Sequence[str] = (), *, shipped: Path | None = None,
-               option: str = "--config") -> T:
+               option: str = "--config", defaults: T | None = None) -> T:
     """A validated ``cls`` from a shipped name, a YAML path, a mapping or None (defaults).
 
     A bare name without a suffix that is not an existing file is looked up as
-    ``shipped/NAME.yaml``. ``overrides`` are ``KEY=VALUE`` strings applied on top.
+    ``shipped/NAME.yaml``. ``overrides`` are ``KEY=VALUE`` strings applied on top. With
+    ``defaults`` (an instance), the file's values go over it section by section, so a
+    file that sets one key of a nested section keeps that section's other defaults.
     """
     if source is None:
         raw: dict[str, Any] = {}
-        file = "<defaults>"
+        file = "--set" if overrides else "<defaults>"
     elif isinstance(source, Mapping):
         raw, file = dict(source), "<config>"
     else:
@@ -84,12 +86,25 @@ def load_typed(cls: type[T], source: str | os.PathLike[str] | Mapping[str, Any] 
                                   f"{', '.join(shipped_configs(shipped))}, or give a YAML path")
         file = str(path)
         raw = read_yaml_mapping(path)
+    if defaults is not None:
+        raw = merge(to_plain(defaults), raw)
     for item in overrides:
         apply_override(raw, item)
     try:
         return build(cls, raw, "")
     except ConfigError as exc:
         raise ConfigError(f"{file}: {exc}") from None
+
+
+def merge(base: dict[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``over``'s values on top, mappings merged key by key (copies)."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
 
 
 def apply_override(raw: dict[str, Any], item: str) -> None:
@@ -137,8 +152,7 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
     if typing.get_origin(hint) in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
-        hint = next(a for a in args if a is not type(None))
-        args = typing.get_args(hint)
+        return _coerce(next(a for a in args if a is not type(None)), value, key)
     if typing.get_origin(hint) is tuple:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{key}: must be a list, got {value!r}")

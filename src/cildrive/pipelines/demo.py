@@ -71,8 +71,8 @@ QUICK = DemoPlan(episodes_per_scene=3, route_length_m=40.0, epochs=1, eval_runs=
 def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: bool = False,
              progress: bool = True, say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run every stage (see the module docstring); returns what ``demo.json`` holds."""
+    from cildrive.pipelines.evaluate import evaluate
     from cildrive.rollout.collect import CollectRequest, collect
-    from cildrive.rollout.evaluate import evaluate
     from cildrive.sim.generator import generate_scene
     from cildrive.sim.scene_io import dump_scene
     from cildrive.training.config import load_config

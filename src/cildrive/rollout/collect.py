@@ -13,8 +13,9 @@ of workers, a collection killed at any moment leaves a file holding every episod
 written so far, and ``resume`` drives only the runs the file lacks.
 
 With a ``checkpoint`` (``cildrive collect --checkpoint C``), the learned policy drives and
-the expert labels every frame (:class:`LearnerDriven`, one round of DAgger, Ross et al.
-2011); the recorded ``applied_*`` fields are then the policy's commands.
+the expert labels every frame (:class:`cildrive.rollout.drivers.LearnerDriven`, one
+round of DAgger, Ross et al. 2011); the recorded ``applied_*`` fields are then the
+policy's commands.
 """
 
 from __future__ import annotations
@@ -29,9 +30,22 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from tqdm import tqdm
 
 from cildrive.core.errors import CildriveError
+from cildrive.data.reader import Dataset
+from cildrive.data.writer import DatasetWriter, RolloutRecorder
+from cildrive.expert.driver import ExpertConfig
+from cildrive.expert.noise import NoiseConfig
+from cildrive.navigation.purpose import PurposeConfig
+from cildrive.policy.predictor import Predictor
+from cildrive.rollout.drivers import load_policy, make_driver
+from cildrive.rollout.harness import Driver, evaluation_sim_config, run_episodes
+from cildrive.rollout.settings import CollectionConfig
+from cildrive.sim.camera import CameraConfig
+from cildrive.sim.config import SimConfig
+from cildrive.sim.scene import Scene
+from cildrive.sim.scene_io import load_scene
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +70,10 @@ class CollectRequest:
     sim_overrides: dict[str, Any] = field(default_factory=dict)
     checkpoint: str | None = None  # DAgger: this policy drives, the expert labels
     expert_share: float = 0.0  # DAgger: share of episodes the expert drives instead
+    # A whole CollectionConfig (``collect --config``); when given, its sim, expert,
+    # purpose and noise sections are used instead of the shorthand fields above
+    # (route_length_m, width, height, sim_overrides, noise, noise_probability).
+    settings: CollectionConfig | None = None
 
     def __post_init__(self) -> None:
         if not self.scenes:
@@ -73,11 +91,9 @@ class CollectRequest:
 
 
 def _configs(req: CollectRequest) -> dict[str, Any]:
-    from cildrive.expert.driver import ExpertConfig
-    from cildrive.navigation.purpose import PurposeConfig
-    from cildrive.rollout.harness import evaluation_sim_config
-    from cildrive.sim.camera import CameraConfig
-
+    if req.settings is not None:
+        s = req.settings
+        return {"sim": s.sim, "expert": s.expert, "purpose": s.purpose, "noise": s.noise}
     sim = evaluation_sim_config(
         route_length_m=req.route_length_m,
         camera=CameraConfig(width=req.width, height=req.height), **req.sim_overrides,
@@ -86,9 +102,7 @@ def _configs(req: CollectRequest) -> dict[str, Any]:
             "noise": _noise_config(req)}
 
 
-def _noise_config(req: CollectRequest) -> Any:
-    from cildrive.expert.noise import NoiseConfig
-
+def _noise_config(req: CollectRequest) -> NoiseConfig | None:
     if not req.noise:
         return None
     if req.noise_probability is None:
@@ -121,26 +135,15 @@ class _QueueSink:
 def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_ids: list[int],
            sink: Any, progress: bool) -> None:
     """Drive runs (scene-local ids) of one scene, handing finished episodes to ``sink``."""
-    from cildrive.data.writer import RolloutRecorder
-    from cildrive.expert.driver import ExpertDriver
-    from cildrive.rollout.harness import run_episodes
-    from cildrive.sim.scene_io import load_scene
-
     scene = load_scene(req.scenes[scene_index])
     offset = scene_index * req.episodes
     rec = RolloutRecorder(sink, scene_index=scene_index, run_ids=[offset + r for r in run_ids])
-    expert_cfg = configs["expert"]
-
     predictor = _load_learner(req)
+    name = "expert" if predictor is None else "dagger"
 
-    def make(s, sim):  # type: ignore[no-untyped-def]
-        expert = ExpertDriver(s, sim.vehicle, expert_cfg)
-        if predictor is None:
-            return expert
-        from cildrive.policy.runtime import PolicyDriver
-
-        return LearnerDriven(expert, PolicyDriver(predictor, control_dt_s=sim.control_dt_s),
-                             req.expert_share)
+    def make(s: Scene, sim: SimConfig) -> Driver:
+        return make_driver(name, s, sim, expert_config=configs["expert"], predictor=predictor,
+                           expert_share=req.expert_share)
 
     run_episodes(
         scene, make, runs=req.episodes, seed=req.seed, sim_config=configs["sim"],
@@ -152,49 +155,16 @@ def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_i
     rec.close()
 
 
-def _load_learner(req: CollectRequest) -> Any:
+def _load_learner(req: CollectRequest) -> Predictor | None:
     if req.checkpoint is None:
         return None
-    from cildrive.policy.predictor import load_predictor
-
-    predictor = load_predictor(req.checkpoint)
-    if tuple(predictor.camera_hw) != (req.height, req.width):
+    predictor = load_policy(req.checkpoint)
+    camera = _configs(req)["sim"].camera
+    if tuple(predictor.camera_hw) != (camera.height, camera.width):
         raise CildriveError(f"collect: {req.checkpoint} was trained on {predictor.camera_hw[0]}"
                             f" x {predictor.camera_hw[1]} images; record with --height "
                             f"{predictor.camera_hw[0]} --width {predictor.camera_hw[1]}")
     return predictor
-
-
-class LearnerDriven:
-    """DAgger's driver: the expert labels every frame, the learned policy steers the car.
-
-    Recording the expert's answer in the states the policy itself reaches (drifted, late
-    into a turn, close to an edge) teaches the recoveries that expert-driven data lacks.
-    The policy reads the observation only. In a share ``expert_share`` of the episodes
-    (drawn from the run's own generator) the expert drives instead.
-    """
-
-    def __init__(self, expert: Any, learner: Any, expert_share: float = 0.0):
-        self.expert, self.learner, self.expert_share = expert, learner, float(expert_share)
-        self.expert_drives = np.zeros(0, dtype=bool)
-
-    def reset(self, slot: int, plan: Any, rng: np.random.Generator) -> None:
-        self.expert.reset(slot, plan, rng)
-        self.learner.reset(slot)
-        if slot >= self.expert_drives.size:
-            self.expert_drives = np.resize(self.expert_drives, slot + 1)
-        # a child generator: the expert's own draws from ``rng`` stay as without DAgger
-        self.expert_drives[slot] = bool(rng.spawn(1)[0].random() < self.expert_share)
-
-    def act(self, obs: dict[str, np.ndarray], batch: Any) -> np.ndarray:
-        return self.expert.act(obs, batch)  # the labels
-
-    def execute(self, obs: dict[str, np.ndarray], labels: np.ndarray) -> np.ndarray:
-        driven = np.asarray(self.learner.act(obs), dtype=np.float64)[:, :2]
-        mine = self.expert_drives[:len(labels)]
-        if mine.size < len(labels):
-            mine = np.concatenate([mine, np.zeros(len(labels) - mine.size, dtype=bool)])
-        return np.where(mine[:, None], labels, driven)
 
 
 def _die_with_parent() -> None:
@@ -220,16 +190,13 @@ def _worker(req: CollectRequest, configs: dict[str, Any], jobs: list[tuple[int, 
 
 def collect(req: CollectRequest) -> dict[str, Any]:
     """Record the dataset; returns a summary (path, episodes written, frames)."""
-    from cildrive.data.reader import Dataset
-    from cildrive.data.writer import DatasetWriter
-    from cildrive.sim.scene_io import load_scene
-
     scenes = [load_scene(s) for s in req.scenes]  # fail early on a bad scene file
     _load_learner(req)  # and on a bad checkpoint, before the file is touched
     configs = _configs(req)
     out = Path(req.out)
     with DatasetWriter(out, metadata=_metadata(req, configs), mode=req.mode, scenes=scenes,
-                       image_shape=(req.height, req.width, 3)) as writer:
+                       image_shape=(configs["sim"].camera.height,
+                                    configs["sim"].camera.width, 3)) as writer:
         done = writer.completed_runs()
         todo = {j: [r for r in range(req.episodes) if j * req.episodes + r not in done]
                 for j in range(len(scenes))}
@@ -249,8 +216,6 @@ def collect(req: CollectRequest) -> dict[str, Any]:
 
 def _collect_parallel(req: CollectRequest, configs: dict[str, Any],
                       todo: dict[int, list[int]], writer: Any, total: int) -> None:
-    from tqdm import tqdm
-
     workers = min(req.workers, total)
     jobs: list[list[tuple[int, list[int]]]] = [[] for _ in range(workers)]
     order = [(j, r) for j, runs in todo.items() for r in runs]

@@ -1,86 +1,62 @@
-"""Closed-loop evaluation: seeded runs of a driver, their metrics, and the report files.
+"""Closed-loop evaluation: seeded runs of a driver and their metrics.
 
-``cildrive evaluate (--checkpoint C | --driver expert) --scene SCENE --runs 100 --seed K
---out DIR`` drives ``runs`` episodes with :func:`cildrive.rollout.harness.run_episodes`
-(perturbed starts, random routes) and writes, into ``DIR``:
+:func:`run_evaluation` drives ``runs`` episodes with
+:func:`cildrive.rollout.harness.run_episodes` (perturbed starts, random routes) and
+returns the report: the metrics (:func:`metrics`), each run's summary and what made them.
+It writes nothing; ``cildrive evaluate`` (:func:`cildrive.pipelines.evaluate.evaluate`)
+writes the report files described there and in ``docs/evaluation.md``.
 
-* ``report.json`` (written last, so its presence means the others are complete):
+The metrics: ``runs``, ``successes``, ``crashes``, ``timeouts``, ``success_rate``,
+``crash_rate``, ``timeout_rate``, ``crashes_by_kind`` (obstacle or edge),
+``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
+``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance of
+the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``,
+``steering_smoothness`` [deg/s] (the mean absolute rate of change of the commanded
+steering-wheel angle: the sum over all runs of ``|theta_k+1 - theta_k|`` over their
+driven time), ``mean_duration_s``. ``per_run`` holds each run's seed and run id, start,
+outcome, crash (what was hit, where, when), distance, duration, route completion, lateral
+error, clearances and steering smoothness. What made it: scene name, source and the scene
+itself (``scene_definition``, in the scene file format), driver, ``checkpoint`` (the
+predictor's ``info``, for a learned policy), every config (the policy's runtime under
+``config.driver``), the seed, the code version
+(:func:`cildrive.core.provenance.code_version`), the wall time.
 
-  * the metrics (:func:`metrics`): ``runs``, ``successes``, ``crashes``, ``timeouts``,
-    ``success_rate``, ``crash_rate``, ``timeout_rate``, ``crashes_by_kind`` (obstacle or
-    edge), ``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
-    ``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance
-    of the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``,
-    ``steering_smoothness`` [deg/s] (the mean absolute rate of change of the commanded
-    steering-wheel angle: the sum over all runs of ``|theta_k+1 - theta_k|`` over their
-    driven time), ``mean_duration_s``;
-  * ``per_run``: each run's seed and run id, start, outcome, crash (what was hit, where,
-    when), distance, duration, route completion, lateral error, clearances, steering
-    smoothness;
-  * what made it: scene name, source and the scene itself (``scene_definition``, in the
-    scene file format), driver, ``checkpoint`` (the predictor's ``info``, for a learned
-    policy), every config (the policy's runtime under ``config.driver``), the seed, the
-    code version (``cildrive.__version__`` and the git commit), the wall time; ``files``
-    names the other two files;
-
-* ``report.md``: the metrics as a table, the figure, the crashes
-  (:func:`cildrive.viz.report.evaluation_markdown`);
-* ``trajectories.png``: the paper's figure 2 for these runs
-  (:func:`cildrive.viz.report.plot_trajectories`).
-
-Drivers are chosen by name from :data:`DRIVERS`: ``expert`` (privileged, no camera), and
-``policy``, a learned policy from a checkpoint (or a predictor object) run by
-:class:`cildrive.policy.runtime.PolicyDriver`, with the camera rendered at the size the
-policy expects.
+Drivers are built by name by :func:`cildrive.rollout.drivers.make_driver`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import enum
-import json
-import math
 import os
 import time
 from collections import Counter
-from collections.abc import Callable, Sequence
-from pathlib import Path
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from cildrive.core.errors import CheckpointError, CildriveError
+from cildrive.core.errors import CildriveError
+from cildrive.core.io import to_jsonable
 from cildrive.core.provenance import code_version
+from cildrive.navigation.purpose import PurposeConfig
+from cildrive.policy.predictor import Predictor
+from cildrive.policy.runtime import RuntimeConfig
+from cildrive.rollout.drivers import (
+    DRIVERS,
+    load_policy,
+    make_driver,
+    policy_camera,
+    resolve_driver,
+)
 from cildrive.rollout.harness import Driver, EpisodeResult, evaluation_sim_config, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
-from cildrive.viz.report import FIGURE_NAME
+from cildrive.sim.scene_io import load_scene, scene_to_dict
 
 REPORT_NAME = "report.json"
 MARKDOWN_NAME = "report.md"
+FIGURE_NAME = "trajectories.png"  # the paper's figure 2 for these runs
 REPORT_SCHEMA = "cildrive.evaluation/1"
-
-
-def _expert(scene: Scene, sim_config: SimConfig, **options: Any) -> Driver:
-    from cildrive.expert.driver import ExpertConfig, ExpertDriver
-
-    config = options.get("expert_config") or ExpertConfig()
-    return ExpertDriver(scene, sim_config.vehicle, config)
-
-
-def _policy(scene: Scene, sim_config: SimConfig, *, predictor: Any,
-            runtime_config: Any = None, **options: Any) -> Driver:
-    from cildrive.policy.runtime import PolicyDriver
-
-    return PolicyDriver(predictor, runtime_config, control_dt_s=sim_config.control_dt_s,
-                        max_steer_wheel_deg=math.degrees(sim_config.vehicle.max_steer_wheel_rad))
-
-
-# name -> (factory, renders by default: does the driver look at the camera?)
-DRIVERS: dict[str, tuple[Callable[..., Driver], bool]] = {
-    "expert": (_expert, False),
-    "policy": (_policy, True),
-}
 
 
 def steering_travel(result: EpisodeResult) -> tuple[float, float]:
@@ -142,64 +118,36 @@ def run_summary(result: EpisodeResult) -> dict[str, Any]:
     return out
 
 
-def resolve_driver(driver: str | None, policy_given: bool) -> str:
-    """The name in :data:`DRIVERS` for ``--driver`` and whether a policy was given."""
-    if policy_given:
-        if driver not in (None, "policy"):
-            raise CildriveError(f"--driver {driver} and --checkpoint exclude each other: "
-                                f"a checkpoint is driven by the learned policy")
-        return "policy"
-    name = "expert" if driver is None else driver
-    if name not in DRIVERS:
-        raise CildriveError(f"--driver: unknown driver {name!r}; one of {sorted(DRIVERS)}")
-    if name == "policy":
-        raise CildriveError("the learned policy needs --checkpoint")
-    return name
+@dataclasses.dataclass(frozen=True)
+class Evaluation:
+    """What :func:`run_evaluation` gives: the report (every metric and what made it), each
+    run's full result, and the scene they drove."""
+
+    report: dict[str, Any]
+    results: list[EpisodeResult]
+    scene: Scene
 
 
-def load_policy(checkpoint: str | os.PathLike[str], *, device: str = "cpu",
-                decode: str | None = None) -> Any:
-    """The predictor of a checkpoint file; :class:`CheckpointError` if there is none.
-
-    ``decode`` ("argmax" or "expectation") overrides the checkpoint's ``model.decode``.
-    """
-    path = Path(checkpoint)
-    if not path.is_file():
-        reason = "is a folder, not a checkpoint file" if path.is_dir() else "no such file"
-        raise CheckpointError(reason, file=str(path))
-    from cildrive.policy.predictor import load_predictor
-
-    return load_predictor(path, device=device, decode=decode)
-
-
-def policy_camera(predictor: Any, camera: Any = None) -> Any:
-    """``camera`` (a CameraConfig; default: the default one) at the predictor's size."""
-    from cildrive.sim.camera import CameraConfig
-
-    h, w = (int(v) for v in predictor.camera_hw)
-    return dataclasses.replace(camera or CameraConfig(), width=w, height=h)
-
-
-def evaluate(
+def run_evaluation(
     scene: str,
     *,
     driver: str | None = None,
     checkpoint: str | os.PathLike[str] | None = None,
-    predictor: Any = None,
-    runtime_config: Any = None,
+    predictor: Predictor | None = None,
+    runtime_config: RuntimeConfig | None = None,
     device: str = "cpu",
     decode: str | None = None,
     runs: int,
     seed: int,
-    out_dir: str | os.PathLike[str],
     batch_size: int = 16,
     render: bool | None = None,
-    force: bool = False,
+    sim_config: SimConfig | None = None,
     sim_overrides: dict[str, Any] | None = None,
+    purpose_config: PurposeConfig | None = None,
     progress: bool = True,
     **driver_options: Any,
-) -> tuple[dict[str, Any], Path]:
-    """Run the evaluation and write its reports; returns (report, report.json's path).
+) -> Evaluation:
+    """Drive the evaluation's runs and compute its report; writes nothing.
 
     The driver is the expert (``driver=None`` or ``"expert"``), or the learned policy of
     ``checkpoint`` (loaded on ``device`` by
@@ -208,44 +156,39 @@ def evaluate(
     (:class:`cildrive.policy.runtime.RuntimeConfig`; default: the paper's). The camera is
     rendered at the predictor's ``camera_hw``. ``scene`` is a built-in name or a scene
     file. ``render=None`` renders only for drivers that look at the camera (not the
-    expert). ``sim_overrides`` go over :func:`cildrive.rollout.harness.evaluation_sim_config`
-    (e.g. ``route_length_m``). Nothing is written unless every run finished.
+    expert). ``sim_overrides`` (e.g. ``route_length_m``) go over ``sim_config`` (default:
+    :func:`cildrive.rollout.harness.evaluation_sim_config`). ``driver_options`` go to the
+    driver's factory (e.g. ``expert_config``; see :mod:`cildrive.rollout.drivers`).
+    :func:`cildrive.pipelines.evaluate.evaluate` also writes the report files.
     """
-    from cildrive.navigation.purpose import PurposeConfig
-    from cildrive.sim.scene_io import load_scene, scene_to_dict
-
     name = resolve_driver(driver, checkpoint is not None or predictor is not None)
     if checkpoint is not None and predictor is not None:
         raise CildriveError("evaluate: give a checkpoint or a predictor, not both")
     if runs < 1 or batch_size < 1:
         raise CildriveError(f"--runs and --batch-size must be at least 1, got {runs}, "
                             f"{batch_size}")
-    out = Path(out_dir) / REPORT_NAME
-    if out.exists() and not force:
-        raise CildriveError(f"{out}: exists; pass --force to overwrite it")
-    if out.parent.exists() and not out.parent.is_dir():
-        raise CildriveError(f"{out.parent}: exists and is not a folder")
-    factory, renders = DRIVERS[name]
+    entry = DRIVERS[name]
     overrides = dict(sim_overrides or {})
-    if name == "policy":
+    if entry.needs_policy:
         if predictor is None:
-            predictor = load_policy(checkpoint, device=device,  # type: ignore[arg-type]
-                                    decode=decode)
+            assert checkpoint is not None  # resolve_driver chose the policy for it
+            predictor = load_policy(checkpoint, device=device, decode=decode)
         driver_options.update(predictor=predictor, runtime_config=runtime_config)
         overrides["camera"] = policy_camera(predictor, overrides.get("camera"))
     scene_obj = load_scene(scene)
-    overrides["render"] = renders if render is None else bool(render)
+    overrides["render"] = entry.renders if render is None else bool(render)
     try:
-        sim_config = evaluation_sim_config(**overrides)
+        sim_config = (evaluation_sim_config(**overrides) if sim_config is None
+                      else dataclasses.replace(sim_config, **overrides))
     except TypeError as exc:
         raise CildriveError(f"sim: {exc}") from None
     made: list[Driver] = []
 
     def make(sc: Scene, cfg: SimConfig) -> Driver:
-        made.append(factory(sc, cfg, **driver_options))
+        made.append(make_driver(name, sc, cfg, **driver_options))
         return made[-1]
 
-    purpose_config = PurposeConfig()
+    purpose_config = purpose_config or PurposeConfig()
     t0 = time.perf_counter()
     results = run_episodes(scene_obj, make, runs=runs, seed=seed, sim_config=sim_config,
                            purpose_config=purpose_config, batch_size=batch_size,
@@ -263,9 +206,9 @@ def evaluate(
         "batch_size": int(batch_size),
         "wall_time_s": wall_s,
         "config": {
-            "sim": _plain(sim_config),
-            "driver": _plain(getattr(made[0], "config", None)) if made else None,
-            "purpose": _plain(purpose_config),
+            "sim": to_jsonable(sim_config),
+            "driver": to_jsonable(getattr(made[0], "config", None)) if made else None,
+            "purpose": to_jsonable(purpose_config),
         },
         "scene_definition": scene_to_dict(scene_obj),
         "code_version": code_version(),
@@ -273,40 +216,7 @@ def evaluate(
         "files": {"markdown": MARKDOWN_NAME, "figure": FIGURE_NAME},
         "per_run": [run_summary(r) for r in results],
     }
-    write_evaluation(report, results, scene_obj, out)
-    return report, out
-
-
-def write_evaluation(report: dict[str, Any], results: Sequence[EpisodeResult], scene: Scene,
-                     path: Path) -> None:
-    """The figure, report.md, then report.json (last: it vouches for the other two)."""
-    from cildrive.viz.report import evaluation_markdown, save_trajectory_figure
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    title = (f"{report['scene']}: {report['driver']}, {report['runs']} runs, "
-             f"{report['crashes']} crashes")
-    save_trajectory_figure(scene, results, path.parent / FIGURE_NAME, title=title)
-    md = path.parent / MARKDOWN_NAME
-    tmp = md.with_name(f".{md.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(evaluation_markdown(report, figure=FIGURE_NAME), encoding="utf-8")
-        tmp.replace(md)
-    finally:
-        tmp.unlink(missing_ok=True)
-    write_report(report, path)
-
-
-def write_report(report: dict[str, Any], path: Path) -> None:
-    """Write ``report`` as JSON atomically: a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(json.dumps(_plain(report), indent=2, allow_nan=False) + "\n",
-                       encoding="utf-8")
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    return Evaluation(report=report, results=results, scene=scene_obj)
 
 
 def format_summary(report: dict[str, Any]) -> str:
@@ -338,20 +248,3 @@ def format_summary(report: dict[str, Any]) -> str:
                          f"({c.get('x', 0.0):.1f}, {c.get('y', 0.0):.1f}) after "
                          f"{c.get('time_s', 0.0):.1f} s")
     return "\n".join(lines)
-
-
-def _plain(value: Any) -> Any:
-    """Dataclasses, enums, tuples and non-finite floats as plain JSON values."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, enum.Enum):
-        return value.value
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_plain(v) for v in value]
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if hasattr(value, "item") and callable(value.item):  # numpy scalars
-        return _plain(value.item())
-    return value

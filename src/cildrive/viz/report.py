@@ -17,23 +17,25 @@ Figures are plain Agg figures (no pyplot): this works headless.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
+from cildrive.core.errors import CildriveError, ConfigError
+from cildrive.core.io import atomic_path, write_text_atomic
 from cildrive.core.purposes import DrivingPurpose
+from cildrive.rollout.evaluate import FIGURE_NAME
+from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.scene import Scene
 from cildrive.viz.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene
-
-if TYPE_CHECKING:
-    from cildrive.rollout.harness import EpisodeResult
 
 TRAJECTORY_COLOUR = "red"  # the paper's figure 2
 PURPOSE_COLOUR = "#00a651"  # green dashes and arrows
@@ -43,7 +45,6 @@ PAPER_CRASHES_PER_100: dict[str, float] = {  # section IV: "about 35 crashes" in
     "narrow_track": 0.0,  # "able to drive this track without collision"
     "parking_lot": 35.0,
 }
-FIGURE_NAME = "trajectories.png"
 _TURN_RAD = {DrivingPurpose.STRAIGHT: 0.0, DrivingPurpose.LEFT: math.pi / 2,
              DrivingPurpose.RIGHT: -math.pi / 2}
 
@@ -108,12 +109,8 @@ def save_trajectory_figure(scene: Scene, results: Sequence[EpisodeResult],
     path = Path(path)
     ax = plot_trajectories(scene, results, title=title)
     ax.figure.tight_layout()
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp{path.suffix}")
-    try:
+    with atomic_path(path) as tmp:
         ax.figure.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
     return path
 
 
@@ -209,8 +206,6 @@ class SummaryRow:
     paper_crashes_per_100: float | None = None
 
     def __post_init__(self) -> None:
-        from cildrive.core.errors import ConfigError
-
         if not isinstance(self.scene, str) or not self.scene:
             raise ConfigError(f"summary row: scene must be a name, got {self.scene!r}")
         for key in ("policy", "expert"):
@@ -222,10 +217,6 @@ class SummaryRow:
 
 def _load(src: ReportSource) -> tuple[dict[str, Any] | None, Path | None]:
     """(report, its folder or None) from a report source."""
-    import json
-
-    from cildrive.core.errors import CildriveError
-
     if src is None:
         return None, None
     if isinstance(src, Mapping):
@@ -301,10 +292,5 @@ def write_summary_report(out_md: str | os.PathLike[str], rows: Sequence[SummaryR
     out = Path(out_md)
     text = summary_markdown(rows, base_dir=out.parent, title=title, notes=notes)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(out)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_text_atomic(out, text)
     return out
