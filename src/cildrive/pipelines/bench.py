@@ -22,14 +22,27 @@ import math
 import os
 import platform
 import statistics
+import tempfile
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
+from cildrive.core.errors import ConfigError
+from cildrive.core.purposes import PURPOSE_ORDER
+from cildrive.expert.driver import ExpertDriver
+from cildrive.policy.device import cpu_has_bf16, pick_device
+from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
+from cildrive.policy.predictor import Predictor
+from cildrive.rollout.collect import CollectRequest, collect
 from cildrive.sim.config import ActionMode, SimConfig
+from cildrive.sim.env import make_config
 from cildrive.sim.vector_env import CILDriveVectorEnv
+from cildrive.training.config import load_config
+from cildrive.training.train import Stepper
 
 LOOKAHEAD_M = 5.0
 
@@ -60,12 +73,10 @@ def bench_sim(
     warmup: int = 20, width: int = 360, height: int = 120, seed: int = 0,
 ) -> dict[str, Any]:
     """Frames per second of the batched env; see the module docstring."""
-    from cildrive.sim.env import make_config
 
     config = make_config(SimConfig(action_mode=ActionMode.STEER_SPEED),
                          camera={"width": width, "height": height})
     env = CILDriveVectorEnv(num_envs=envs, scene=scene, config=config)
-    from cildrive.expert.driver import ExpertDriver
 
     expert = ExpertDriver(env.scene, config.vehicle)  # plans each new route itself
     try:
@@ -122,10 +133,6 @@ def bench_collect(
     """Frames recorded to disk per second by ``cildrive collect`` (simulation, camera,
     expert and the HDF5 writer together), and the file's bytes per frame; the median of
     ``repeats`` collections into a temporary folder."""
-    import tempfile
-    from pathlib import Path
-
-    from cildrive.rollout.collect import CollectRequest, collect
 
     rates, sizes, frames = [], [], 0
     with tempfile.TemporaryDirectory(prefix="cildrive-bench-") as tmp:
@@ -167,15 +174,6 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
     (after three untimed ones) of a ``camera_hw`` camera frame through ``Predictor`` on
     the same weights, in the config's precision as the runtime (``infer_precision``).
     """
-    import torch
-
-    from cildrive.core.errors import ConfigError
-    from cildrive.core.purposes import PURPOSE_ORDER
-    from cildrive.policy.device import cpu_has_bf16, pick_device
-    from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
-    from cildrive.policy.predictor import Predictor
-    from cildrive.training.config import load_config
-    from cildrive.training.train import Stepper
 
     for name, value, low in (("steps", steps, 1), ("repeats", repeats, 1),
                              ("warmup", warmup, 0), ("infer_frames", infer_frames, 1)):

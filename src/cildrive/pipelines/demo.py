@@ -30,6 +30,13 @@ from pathlib import Path
 from typing import Any
 
 from cildrive.core.errors import CildriveError
+from cildrive.pipelines.evaluate import evaluate
+from cildrive.rollout.collect import CollectRequest, collect
+from cildrive.sim.generator import generate_scene
+from cildrive.sim.scene_io import dump_scene
+from cildrive.training.config import load_config
+from cildrive.training.train import train
+from cildrive.viz.report import SummaryRow, write_summary_report
 
 BUILTIN = ("narrow_track", "parking_lot")
 
@@ -71,12 +78,6 @@ QUICK = DemoPlan(episodes_per_scene=3, route_length_m=40.0, epochs=1, eval_runs=
 def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: bool = False,
              progress: bool = True, say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run every stage (see the module docstring); returns what ``demo.json`` holds."""
-    from cildrive.pipelines.evaluate import evaluate
-    from cildrive.rollout.collect import CollectRequest, collect
-    from cildrive.sim.generator import generate_scene
-    from cildrive.sim.scene_io import dump_scene
-    from cildrive.training.config import load_config
-    from cildrive.training.train import train
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -179,8 +180,6 @@ def _headline(report: dict[str, Any]) -> dict[str, Any]:
 
 def _write_report(out: Path, rows: Sequence[tuple[str, Path, Path]], plan: DemoPlan,
                   times: dict[str, float]) -> Path:
-    from cildrive.viz.report import SummaryRow, write_summary_report
-
     summary = [SummaryRow(scene=name, policy=p, expert=e) for name, p, e in rows]
     notes = [
         f"Expert data: {plan.episodes_per_scene} episodes on each built-in scene "

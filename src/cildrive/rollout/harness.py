@@ -30,6 +30,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 import shapely
+from gymnasium.vector import AutoresetMode
+from tqdm import tqdm
 
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
@@ -40,6 +42,7 @@ from cildrive.sim.batch import DriveBatch
 from cildrive.sim.config import SimConfig
 from cildrive.sim.env import SceneSource, resolve_scene
 from cildrive.sim.scene import Scene
+from cildrive.sim.vector_env import CILDriveVectorEnv
 
 log = logging.getLogger(__name__)
 
@@ -167,9 +170,6 @@ def run_episodes(
     cfg = sim_config if sim_config is not None else evaluation_sim_config()
     if not (hasattr(driver, "act") and not isinstance(driver, type)):
         driver = driver(scene, cfg)  # type: ignore[operator,call-arg]
-    from gymnasium.vector import AutoresetMode
-
-    from cildrive.sim.vector_env import CILDriveVectorEnv
 
     n = min(batch_size, len(order))
     env = CILDriveVectorEnv(num_envs=n, scene=scene, config=cfg,
@@ -236,8 +236,6 @@ class _Loop:
         self.show_progress = progress and sys.stderr.isatty()
 
     def run(self) -> list[EpisodeResult]:
-        from tqdm import tqdm
-
         with tqdm(total=len(self.order), desc=f"{self.env.scene.name}", unit="run",
                   disable=not self.show_progress) as bar:
             obs = self._launch(np.ones(self.env.num_envs, dtype=bool))
