@@ -21,14 +21,14 @@ from cildrive.core.errors import CildriveError
 EVAL_DRIVERS = ("expert",)  # by name; the learned policy comes with --checkpoint
 
 
-def _sim_overrides(args: argparse.Namespace) -> dict:  # type: ignore[type-arg]
+def _sim_overrides(args: argparse.Namespace) -> dict[str, Any]:
     return {key: value for key, value in (
         ("route_length_m", args.route_length),
         ("start_lateral_noise_m", getattr(args, "start_lateral_noise", None)),
         ("start_yaw_noise_rad", getattr(args, "start_yaw_noise", None))) if value is not None}
 
 
-def _runtime_config(args: argparse.Namespace):  # type: ignore[no-untyped-def]
+def _runtime_config(args: argparse.Namespace) -> Any:
     """The policy's RuntimeConfig from the options (None: the defaults)."""
     if args.filter_cutoff_hz is None:
         return None

@@ -144,8 +144,8 @@ def build(cls: type[T], raw: Any, prefix: str = "") -> T:
 
 
 def _coerce(hint: Any, value: Any, key: str) -> Any:
-    if dataclasses.is_dataclass(hint):
-        if dataclasses.is_dataclass(value) and isinstance(value, hint):  # already built
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        if isinstance(value, hint):  # already built
             return value
         return build(hint, value, f"{key}.")
     args = typing.get_args(hint)

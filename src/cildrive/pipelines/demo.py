@@ -95,9 +95,10 @@ def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: b
     t = time.perf_counter()
     data = [out / "data" / "expert.h5"]
     data[0].parent.mkdir(exist_ok=True)
-    common_collect = {"scenes": BUILTIN, "workers": plan.workers, "batch_size": plan.batch_size,
-                      "mode": "force" if force else "create",
-                      "route_length_m": plan.route_length_m, "progress": progress}
+    common_collect: dict[str, Any] = {
+        "scenes": BUILTIN, "workers": plan.workers, "batch_size": plan.batch_size,
+        "mode": "force" if force else "create", "route_length_m": plan.route_length_m,
+        "progress": progress}
     summary = collect(CollectRequest(
         episodes=plan.episodes_per_scene, seed=plan.collect_seed, out=str(data[0]),
         noise=plan.noise_probability > 0, noise_probability=plan.noise_probability,
@@ -144,7 +145,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: b
     evals: dict[str, Any] = {}
     for scene in scenes:
         name = Path(scene).stem
-        common = {"runs": plan.eval_runs, "seed": plan.eval_seed, "force": True,
+        common: dict[str, Any] = {"runs": plan.eval_runs, "seed": plan.eval_seed, "force": True,
                   "batch_size": plan.batch_size, "progress": progress,
                   "sim_overrides": {"route_length_m": plan.route_length_m}}
         policy, p_path = evaluate(scene, checkpoint=checkpoint,

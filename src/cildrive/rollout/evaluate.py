@@ -199,8 +199,9 @@ def run_evaluation(
         "scene": scene_obj.name,
         "scene_source": str(scene),
         "driver": name,
-        "checkpoint": (dict(predictor.info, path=str(checkpoint)) if checkpoint is not None
-                       else (dict(predictor.info) if predictor is not None else None)),
+        "checkpoint": (None if predictor is None else
+                       dict(predictor.info, path=str(checkpoint)) if checkpoint is not None
+                       else dict(predictor.info)),
         **metrics(results),
         "seed": int(seed),
         "batch_size": int(batch_size),

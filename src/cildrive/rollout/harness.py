@@ -168,8 +168,8 @@ def run_episodes(
         return []
     scene = resolve_scene(scene)
     cfg = sim_config if sim_config is not None else evaluation_sim_config()
-    if not (hasattr(driver, "act") and not isinstance(driver, type)):
-        driver = driver(scene, cfg)  # type: ignore[operator,call-arg]
+    if isinstance(driver, type) or not isinstance(driver, Driver):  # a factory
+        driver = driver(scene, cfg)
 
     n = min(batch_size, len(order))
     env = CILDriveVectorEnv(num_envs=n, scene=scene, config=cfg,
@@ -273,10 +273,10 @@ class _Loop:
             self.slots[i] = _Run(r, noise)
             started.append((int(i), driver_ss, r))
         obs, _ = self.env.reset(seed=seeds, options={"reset_mask": mask})
-        for i, driver_ss, _r in started:
-            sel = self.purposes.selectors[i]
+        for slot, driver_ss, _r in started:
+            sel = self.purposes.selectors[slot]
             assert sel is not None
-            self.driver.reset(i, sel.plan, np.random.default_rng(driver_ss))
+            self.driver.reset(slot, sel.plan, np.random.default_rng(driver_ss))
         return obs
 
     def _step(self, obs: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], np.ndarray]:

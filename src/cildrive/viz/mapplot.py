@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -25,6 +26,7 @@ from matplotlib.path import Path as MplPath
 from shapely.geometry import LineString
 from shapely.geometry.base import BaseGeometry
 
+from cildrive.core.io import atomic_path
 from cildrive.sim.scene import GroundMaterial, ObstacleKind, Scene
 
 MATERIAL_SRGB: dict[GroundMaterial, tuple[float, float, float]] = {
@@ -43,7 +45,7 @@ def to_srgb(linear: tuple[float, float, float]) -> tuple[float, float, float]:
     """A linear-RGB colour in [0, 1] as sRGB, for display."""
     c = np.clip(np.asarray(linear, dtype=np.float64), 0.0, 1.0)
     s = np.where(c <= 0.0031308, 12.92 * c, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-    return tuple(float(v) for v in s)
+    return float(s[0]), float(s[1]), float(s[2])
 
 
 def geometry_path(geom: BaseGeometry) -> MplPath:
@@ -68,9 +70,9 @@ def new_axes(figsize_in: tuple[float, float] = (10.0, 7.0), dpi: float = 100) ->
     return fig.add_subplot()
 
 
-def _fill(ax: Axes, geom: BaseGeometry, colour, z: float, **kw) -> None:
+def _fill(ax: Axes, geom: BaseGeometry, colour: Any, z: float, **kw: Any) -> None:
     path = geometry_path(geom)
-    if len(path.vertices):
+    if len(np.asarray(path.vertices)):
         ax.add_patch(PathPatch(path, facecolor=colour, zorder=z, **kw))
 
 
@@ -177,7 +179,7 @@ def save_map(
     *,
     dpi: float = 150,
     figsize_in: tuple[float, float] | None = None,
-    **plot_kwargs,
+    **plot_kwargs: Any,
 ) -> Path:
     """Draw ``scene`` with :func:`plot_scene` and write it to ``path``; return the path.
 
@@ -186,6 +188,9 @@ def save_map(
     path = Path(path)
     ax = new_axes(figsize_in or map_figsize(scene), dpi)
     plot_scene(scene, ax, **plot_kwargs)
-    ax.figure.tight_layout()
-    ax.figure.savefig(path, dpi=dpi)
+    fig = ax.get_figure(root=True)
+    assert fig is not None
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
     return path

@@ -108,9 +108,11 @@ def save_trajectory_figure(scene: Scene, results: Sequence[EpisodeResult],
     """Write :func:`plot_trajectories` as ``path`` (PNG), atomically; return the path."""
     path = Path(path)
     ax = plot_trajectories(scene, results, title=title)
-    ax.figure.tight_layout()
+    fig = ax.get_figure(root=True)
+    assert fig is not None
+    fig.tight_layout()
     with atomic_path(path) as tmp:
-        ax.figure.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
+        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
     return path
 
 
