@@ -1,8 +1,9 @@
 """The one set of number checks for values that enter from files, flags and arrays.
 
-Each raises :class:`~cildrive.core.errors.ConfigError` (or the error type given) with
-``key: reason``, so configs, loaders and the simulator's inputs report a bad number the
-same way. ``bool`` is never a number here, though Python treats it as one.
+Each raises :class:`~cildrive.core.errors.ConfigError` (or the error type given, e.g.
+``ValueError`` for the simulator's array inputs) with ``key: reason``, so configs, loaders
+and the simulator's inputs report a bad number the same way. ``bool`` is never a number
+here, though Python treats it as one.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from cildrive.core.errors import CildriveError, ConfigError
+from cildrive.core.errors import ConfigError
 
 
 def is_number(value: Any) -> bool:
@@ -21,7 +22,7 @@ def is_number(value: Any) -> bool:
             and math.isfinite(value))
 
 
-def finite(value: Any, key: str, *, error: type[CildriveError] = ConfigError) -> float:
+def finite(value: Any, key: str, *, error: type[Exception] = ConfigError) -> float:
     """``value`` as a float if it is a finite number; else ``error("key: ...")``."""
     if not is_number(value):
         raise error(f"{key}: must be a finite number, got {value!r}")
@@ -30,7 +31,7 @@ def finite(value: Any, key: str, *, error: type[CildriveError] = ConfigError) ->
 
 def in_range(value: Any, key: str, *, low: float | None = None, high: float | None = None,
              low_open: bool = False, high_open: bool = False,
-             error: type[CildriveError] = ConfigError) -> float:
+             error: type[Exception] = ConfigError) -> float:
     """``value`` if it is a finite number within the bounds (closed unless ``*_open``)."""
     v = finite(value, key, error=error)
     bad_low = low is not None and (v <= low if low_open else v < low)
@@ -48,20 +49,29 @@ def in_range(value: Any, key: str, *, low: float | None = None, high: float | No
     return v
 
 
-def positive(value: Any, key: str, *, error: type[CildriveError] = ConfigError) -> float:
+def positive(value: Any, key: str, *, error: type[Exception] = ConfigError) -> float:
     """``value`` if it is a finite number > 0."""
     return in_range(value, key, low=0.0, low_open=True, error=error)
 
 
-def non_negative(value: Any, key: str, *, error: type[CildriveError] = ConfigError) -> float:
+def non_negative(value: Any, key: str, *, error: type[Exception] = ConfigError) -> float:
     """``value`` if it is a finite number >= 0."""
     return in_range(value, key, low=0.0, error=error)
 
 
-def all_finite(array: Any, key: str, *, error: type[CildriveError] = ConfigError) -> np.ndarray:
+def integer(value: Any, key: str, *, low: int | None = None, high: int | None = None,
+            error: type[Exception] = ConfigError) -> int:
+    """``value`` if it is an int (not a bool) within ``[low, high]``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise error(f"{key}: must be an integer, got {value!r}")
+    in_range(value, key, low=low, high=high, error=error)
+    return value
+
+
+def all_finite(array: Any, key: str, *, error: type[Exception] = ConfigError) -> np.ndarray:
     """``array`` as a float64 array if every element is finite; else one line with the count."""
     a = np.asarray(array, dtype=np.float64)
     bad = int(np.count_nonzero(~np.isfinite(a)))
     if bad:
-        raise error(f"{key}: {bad} of {a.size} values are not finite")
+        raise error(f"{key}: {bad} of {a.size} values are not finite (NaN or infinite)")
     return a

@@ -129,16 +129,16 @@ def build(cls: type[T], raw: Any, prefix: str = "") -> T:
 
 
 def _coerce(hint: Any, value: Any, key: str) -> Any:
-    if dataclasses.is_dataclass(hint):
-        if dataclasses.is_dataclass(value) and isinstance(value, hint):  # already built
-            return value
-        return build(hint, value, f"{key}.")
     args = typing.get_args(hint)
     if typing.get_origin(hint) in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
             return None
         hint = next(a for a in args if a is not type(None))
         args = typing.get_args(hint)
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):  # also ``Section | None``
+        if isinstance(value, hint):  # already built
+            return value
+        return build(hint, value, f"{key}.")
     if typing.get_origin(hint) is tuple:
         if not isinstance(value, list | tuple):
             raise ConfigError(f"{key}: must be a list, got {value!r}")

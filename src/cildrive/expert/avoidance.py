@@ -40,7 +40,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import non_negative, positive
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.scene import Scene
 from cildrive.sim.vehicle import VehicleParams
@@ -67,15 +67,9 @@ class AvoidanceConfig:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"expert.avoidance.{f.name}: must be a finite number, got {v!r}")
-            if v < 0:
-                raise ConfigError(f"expert.avoidance.{f.name}: must be >= 0, got {v!r}")
-        for name in ("station_step_m", "probe_m"):
-            v = getattr(self, name)
-            if v <= 0:
-                raise ConfigError(f"expert.avoidance.{name}: must be > 0, got {v}")
+            non_negative(getattr(self, f.name), f"expert.avoidance.{f.name}")
+        positive(self.station_step_m, "expert.avoidance.station_step_m")
+        positive(self.probe_m, "expert.avoidance.probe_m")
 
 
 @dataclass(frozen=True)

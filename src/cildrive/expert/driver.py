@@ -16,7 +16,8 @@ Per vehicle and control step:
    zone ahead (:mod:`cildrive.expert.avoidance`), divided by the cosine of the angle
    between heading and path, so that it lands on the line offset from the path;
 4. ``delta = atan(2 L sin(alpha) / Ld)`` to that point; steering wheel = ``delta`` times
-   the steering ratio, clipped to +-540 deg; normalised by full lock;
+   the steering ratio, clipped to full lock (+-540 deg,
+   :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`); normalised by full lock;
 5. target speed from the normalised steering (:mod:`cildrive.expert.speed`).
 
 See docs/expert.md.
@@ -25,12 +26,13 @@ See docs/expert.md.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import finite, non_negative, positive
+from cildrive.core.config import build, check
 from cildrive.core.outcomes import Outcome
 from cildrive.expert.avoidance import AvoidanceConfig, AvoidanceProfile, ObstacleMap
 from cildrive.expert.pure_pursuit import (
@@ -66,45 +68,21 @@ class ExpertConfig:
     speed: SpeedRule = field(default_factory=SpeedRule)
 
     def __post_init__(self) -> None:
-        for name in ("lookahead_base_m", "lookahead_gain_s", "lookahead_max_m",
-                     "corner_radius_m"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"expert.{name}: must be a finite number, got {v!r}")
-        if not self.lookahead_base_m > 0:
-            raise ConfigError(f"expert.lookahead_base_m: must be > 0, got {self.lookahead_base_m}")
-        if self.lookahead_gain_s < 0:
-            raise ConfigError(f"expert.lookahead_gain_s: must be >= 0, got {self.lookahead_gain_s}")
-        if self.corner_radius_m < 0:
-            raise ConfigError(f"expert.corner_radius_m: must be >= 0, got {self.corner_radius_m}")
-        if self.lookahead_max_m < self.lookahead_base_m:
-            raise ConfigError(f"expert.lookahead_max_m: must be >= lookahead_base_m "
-                              f"({self.lookahead_base_m}), got {self.lookahead_max_m}")
-        if self.avoidance is not None and not isinstance(self.avoidance, AvoidanceConfig):
-            raise ConfigError("expert.avoidance: must be an AvoidanceConfig or None")
-        if not isinstance(self.speed, SpeedRule):
-            raise ConfigError("expert.speed: must be a SpeedRule")
+        positive(self.lookahead_base_m, "expert.lookahead_base_m")
+        non_negative(self.lookahead_gain_s, "expert.lookahead_gain_s")
+        check(finite(self.lookahead_max_m, "expert.lookahead_max_m") >= self.lookahead_base_m,
+              "expert.lookahead_max_m", f"must be >= lookahead_base_m "
+              f"({self.lookahead_base_m}), got {self.lookahead_max_m}")
+        non_negative(self.corner_radius_m, "expert.corner_radius_m")
+        check(self.avoidance is None or isinstance(self.avoidance, AvoidanceConfig),
+              "expert.avoidance", "must be an AvoidanceConfig or None")
+        check(isinstance(self.speed, SpeedRule), "expert.speed", "must be a SpeedRule")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> ExpertConfig:
         """An ExpertConfig from plain values (nested dicts for ``avoidance`` and ``speed``;
-        ``avoidance: null`` turns avoidance off)."""
-        values = dict(values)
-        _check_keys("expert", values, cls)
-        if isinstance(values.get("avoidance"), dict):
-            _check_keys("expert.avoidance", values["avoidance"], AvoidanceConfig)
-            values["avoidance"] = AvoidanceConfig(**values["avoidance"])
-        if isinstance(values.get("speed"), dict):
-            _check_keys("expert.speed", values["speed"], SpeedRule)
-            values["speed"] = SpeedRule(**values["speed"])
-        return cls(**values)
-
-
-def _check_keys(where: str, values: dict[str, Any], cls: type) -> None:
-    known = {f.name for f in fields(cls)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+        ``avoidance: null`` turns avoidance off), through the typed config loader."""
+        return build(cls, values, "expert.")
 
 
 @dataclass

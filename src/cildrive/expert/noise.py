@@ -21,12 +21,13 @@ the episode's own generator, so a seed gives the same noise.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import finite, in_range, positive
+from cildrive.core.config import check
+from cildrive.core.units import KMH
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,24 +40,18 @@ class NoiseConfig:
     max_duration_s: float = 4.0
     max_steer: float = 0.55  # peak offset, as a fraction of full lock
     min_peak_fraction: float = 0.25  # the smallest peak, as a fraction of max_steer
-    speed_halving_mps: float = 15.0 / 3.6  # speed at which the offset is halved [m/s]
+    speed_halving_mps: float = 15.0 * KMH  # speed at which the offset is halved [m/s]
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"noise.{f.name}: must be a finite number, got {v!r}")
+            finite(getattr(self, f.name), f"noise.{f.name}")
         for name in ("episode_probability", "event_probability_per_s", "max_steer",
                      "min_peak_fraction"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise ConfigError(f"noise.{name}: must be in [0, 1], got {getattr(self, name)}")
-        if not 0 < self.min_duration_s <= self.max_duration_s:
-            raise ConfigError(
-                f"noise.min_duration_s: must be > 0 and <= max_duration_s "
-                f"({self.max_duration_s}), got {self.min_duration_s}")
-        if not self.speed_halving_mps > 0:
-            raise ConfigError(f"noise.speed_halving_mps: must be > 0, "
-                              f"got {self.speed_halving_mps}")
+            in_range(getattr(self, name), f"noise.{name}", low=0.0, high=1.0)
+        check(0 < self.min_duration_s <= self.max_duration_s, "noise.min_duration_s",
+              f"must be > 0 and <= max_duration_s ({self.max_duration_s}), "
+              f"got {self.min_duration_s}")
+        positive(self.speed_halving_mps, "noise.speed_halving_mps")
 
 
 class SteeringNoise:

@@ -16,14 +16,15 @@ This module knows nothing of the simulator, so the policy runtime can use it as 
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import finite, in_range, positive
+from cildrive.core.config import check
+from cildrive.core.units import KMH
 
-KMH = 1.0 / 3.6  # [m/s] per [km/h]
+__all__ = ["KMH", "SpeedRule"]  # KMH stays importable from here (the policy runtime does)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,19 +36,13 @@ class SpeedRule:
     steer_at_floor: float = 1.0  # |normalised steering| where the floor is reached
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"expert.speed.{f.name}: must be a finite number, got {v!r}")
-        if not self.cruise_speed_mps > 0:
-            raise ConfigError(f"expert.speed.cruise_speed_mps: must be > 0, "
-                              f"got {self.cruise_speed_mps}")
-        if not 0 <= self.min_speed_mps <= self.cruise_speed_mps:
-            raise ConfigError(f"expert.speed.min_speed_mps: must be in [0, cruise_speed_mps "
-                              f"= {self.cruise_speed_mps:.3f}], got {self.min_speed_mps}")
-        if not 0 < self.steer_at_floor <= 1:
-            raise ConfigError(f"expert.speed.steer_at_floor: must be in (0, 1], "
-                              f"got {self.steer_at_floor}")
+        positive(self.cruise_speed_mps, "expert.speed.cruise_speed_mps")
+        check(0 <= finite(self.min_speed_mps, "expert.speed.min_speed_mps")
+              <= self.cruise_speed_mps, "expert.speed.min_speed_mps",
+              f"must be in [0, cruise_speed_mps = {self.cruise_speed_mps:.3f}], "
+              f"got {self.min_speed_mps}")
+        in_range(self.steer_at_floor, "expert.speed.steer_at_floor", low=0.0, high=1.0,
+                 low_open=True)
 
     def target(self, steer_norm: float | np.ndarray) -> np.ndarray:
         """Target speed [m/s] for normalised steering commands (any shape)."""

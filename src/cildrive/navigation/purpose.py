@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import shapely
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import in_range, non_negative
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.navigation.planner import Plan, wrap_angle
 
@@ -40,12 +40,9 @@ class PurposeConfig:
     yaw_noise_rad: float = 0.0  # std of Gaussian noise on the heading
 
     def __post_init__(self) -> None:
-        for name in ("alpha_m", "beta_rad", "position_noise_m", "yaw_noise_rad"):
-            v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ConfigError(f"purpose.{name}: must be a finite number >= 0, got {v!r}")
-        if self.beta_rad > math.pi:
-            raise ConfigError(f"purpose.beta_rad: must be at most pi, got {self.beta_rad}")
+        for name in ("alpha_m", "position_noise_m", "yaw_noise_rad"):
+            non_negative(getattr(self, name), f"purpose.{name}")
+        in_range(self.beta_rad, "purpose.beta_rad", low=0.0, high=math.pi)
 
 
 class PurposeSelector:

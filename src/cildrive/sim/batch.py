@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from cildrive.core.checks import all_finite
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.camera import Appearance, Renderer
@@ -134,8 +135,7 @@ class DriveBatch:
         """Steering-wheel angle [rad] and target speed [m/s] from (N, A) actions."""
         cfg = self.config
         a = np.asarray(actions, dtype=np.float64).reshape(self.n, -1)
-        if not np.all(np.isfinite(a)):
-            raise ValueError("actions must be finite numbers")
+        all_finite(a, "actions", error=ValueError)
         steer = np.clip(a[:, 0], -1.0, 1.0) * cfg.vehicle.max_steer_wheel_rad
         if cfg.action_mode is ActionMode.STEER_SPEED:
             speed = np.clip(a[:, 1], 0.0, cfg.vehicle.max_speed_mps)

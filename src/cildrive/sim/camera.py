@@ -24,6 +24,9 @@ of 2 (``sqrt``), which commutes with the lighting's products.
 from __future__ import annotations
 
 import enum
+import importlib
+import importlib.util
+import logging
 import math
 from dataclasses import dataclass
 from importlib import resources
@@ -31,6 +34,16 @@ from importlib import resources
 import moderngl
 import numpy as np
 
+from cildrive.core.checks import (
+    all_finite,
+    finite,
+    in_range,
+    integer,
+    is_number,
+    non_negative,
+    positive,
+)
+from cildrive.core.config import check
 from cildrive.core.errors import ConfigError, RendererError
 from cildrive.sim.gl_layers import Layers
 from cildrive.sim.ground import encode, ground_image
@@ -40,6 +53,8 @@ from cildrive.sim.scene import Scene
 GL_VERSION = 430  # multi-draw indirect with a base instance
 LAYER_EXTENSIONS = ("GL_ARB_shader_viewport_layer_array", "GL_AMD_vertex_shader_layer")
 MAX_LAYERS = 512  # cameras per pass: the uniform blocks must stay under 64 KiB
+log = logging.getLogger(__name__)
+
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 RGB = tuple[float, float, float]
 
@@ -72,32 +87,24 @@ class CameraConfig:
     texture_seed: int = 0  # seeds the ground's noise
 
     def __post_init__(self) -> None:
-        for key in ("width", "height", "texture_seed"):
-            value = getattr(self, key)
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise ConfigError(f"camera.{key}: must be an integer, got {value!r}")
-        for key in ("hfov_deg", "mount_x_m", "mount_y_m", "mount_z_m", "pitch_rad", "near_m",
-                    "far_m", "texel_m", "ground_margin_m"):
-            value = getattr(self, key)
-            if not isinstance(value, int | float) or not math.isfinite(value):
-                raise ConfigError(f"camera.{key}: must be a finite number, got {value!r}")
-        checks = (
-            ("width", 1 <= self.width <= 8192, "must be in [1, 8192] pixels"),
-            ("height", 1 <= self.height <= 8192, "must be in [1, 8192] pixels"),
-            ("hfov_deg", 10.0 < self.hfov_deg < 170.0, "must be in (10, 170) degrees"),
-            ("mount_z_m", self.mount_z_m > 0.0, "must be above the ground (> 0)"),
-            ("pitch_rad", abs(self.pitch_rad) < 1.4, "must be in (-1.4, 1.4) rad"),
-            ("near_m", self.near_m > 0.0, "must be > 0"),
-            ("far_m", self.far_m > self.near_m, "must be greater than near_m"),
-            ("texel_m", 0.005 <= self.texel_m <= 5.0, "must be in [0.005, 5] m"),
-            ("ground_margin_m", self.ground_margin_m >= 0.0, "must be >= 0"),
-            ("ground_filter", self.ground_filter in {f.value for f in GroundFilter},
-             f"must be one of {', '.join(f.value for f in GroundFilter)}"),
-            ("texture_seed", self.texture_seed >= 0, "must be >= 0"),
-        )
-        for key, ok, reason in checks:
-            if not ok:
-                raise ConfigError(f"camera.{key}: {reason}, got {getattr(self, key)!r}")
+        integer(self.width, "camera.width", low=1, high=8192)  # [px]
+        integer(self.height, "camera.height", low=1, high=8192)  # [px]
+        integer(self.texture_seed, "camera.texture_seed", low=0)
+        in_range(self.hfov_deg, "camera.hfov_deg", low=10.0, high=170.0, low_open=True,
+                 high_open=True)
+        finite(self.mount_x_m, "camera.mount_x_m")
+        finite(self.mount_y_m, "camera.mount_y_m")
+        positive(self.mount_z_m, "camera.mount_z_m")  # above the ground
+        in_range(self.pitch_rad, "camera.pitch_rad", low=-1.4, high=1.4, low_open=True,
+                 high_open=True)
+        positive(self.near_m, "camera.near_m")
+        check(finite(self.far_m, "camera.far_m") > self.near_m, "camera.far_m",
+              f"must be greater than near_m ({self.near_m}), got {self.far_m!r}")
+        in_range(self.texel_m, "camera.texel_m", low=0.005, high=5.0)
+        non_negative(self.ground_margin_m, "camera.ground_margin_m")
+        check(self.ground_filter in {f.value for f in GroundFilter}, "camera.ground_filter",
+              f"must be one of {', '.join(f.value for f in GroundFilter)}, "
+              f"got {self.ground_filter!r}")
         half_vfov_rad = math.atan(self.half_fov_tan / self.aspect)
         if half_vfov_rad + abs(self.pitch_rad) > math.radians(85.0):
             raise ConfigError(
@@ -140,20 +147,15 @@ class Appearance:
         for key in ("sun_rgb", "ambient_rgb", "sky_zenith_rgb", "sky_horizon_rgb",
                     "ground_tint_rgb", "obstacle_phase"):
             value = getattr(self, key)
-            if len(value) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in value):
-                raise ConfigError(f"appearance.{key}: must be 3 finite numbers >= 0, "
-                                  f"got {value!r}")
-        checks = (
-            ("sun_azimuth_rad", math.isfinite(self.sun_azimuth_rad), "must be finite"),
-            ("sun_elevation_rad", abs(self.sun_elevation_rad) <= math.pi / 2,
-             "must be in [-pi/2, pi/2]"),
-            ("ground_brightness", 0.0 <= self.ground_brightness <= 4.0, "must be in [0, 4]"),
-            ("ground_noise", -1.0 <= self.ground_noise <= 1.0, "must be in [-1, 1]"),
-            ("obstacle_jitter", 0.0 <= self.obstacle_jitter <= 1.0, "must be in [0, 1]"),
-        )
-        for key, ok, reason in checks:
-            if not ok:
-                raise ConfigError(f"appearance.{key}: {reason}, got {getattr(self, key)!r}")
+            check(isinstance(value, tuple | list) and len(value) == 3
+                  and all(is_number(v) and v >= 0.0 for v in value),
+                  f"appearance.{key}", f"must be 3 finite numbers >= 0, got {value!r}")
+        finite(self.sun_azimuth_rad, "appearance.sun_azimuth_rad")
+        in_range(self.sun_elevation_rad, "appearance.sun_elevation_rad", low=-math.pi / 2,
+                 high=math.pi / 2)
+        in_range(self.ground_brightness, "appearance.ground_brightness", low=0.0, high=4.0)
+        in_range(self.ground_noise, "appearance.ground_noise", low=-1.0, high=1.0)
+        in_range(self.obstacle_jitter, "appearance.obstacle_jitter", low=0.0, high=1.0)
 
     @classmethod
     def default(cls) -> Appearance:
@@ -211,17 +213,15 @@ def _preload_llvm_users() -> None:
     Triton later in the same process (torch imports it lazily, e.g. when timm builds a
     model) crashes with a segmentation fault; the other order works. So a process that
     renders and then trains or runs a policy (the demo, the test suite) loads Triton
-    first. Without Triton installed this does nothing.
+    first. Without Triton installed this does nothing. (Importing moderngl does not load
+    Mesa; creating the first context does, so this runs at the top of
+    :func:`create_context`.)
     """
-    import importlib
-    import importlib.util
-    import logging
-
     try:
         if importlib.util.find_spec("triton") is not None:
             importlib.import_module("triton._C.libtriton")
     except Exception:  # a broken Triton must not stop the simulator
-        logging.getLogger(__name__).debug("could not preload triton", exc_info=True)
+        log.debug("could not preload triton", exc_info=True)
 
 
 def create_context() -> moderngl.Context:
@@ -376,8 +376,7 @@ class Renderer:
         if poses.ndim != 2 or poses.shape[1] != 3 or not 1 <= n <= self.max_batch:
             raise RendererError(f"poses: expected shape (N, 3) with 1 <= N <= {self.max_batch}, "
                                 f"got {poses.shape}")
-        if not np.isfinite(poses).all():
-            raise RendererError("poses: contain NaN or infinite values")
+        all_finite(poses, "poses", error=RendererError)
         shape = (n, self.camera.height, self.camera.width, 3)
         if out is None:
             out = np.empty(shape, np.uint8)

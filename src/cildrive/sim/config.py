@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass, field
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import in_range, non_negative, positive
+from cildrive.core.config import check
+from cildrive.core.units import KMH
 from cildrive.sim.camera import CameraConfig
 from cildrive.sim.vehicle import VehicleParams
-
-KMH = 1.0 / 3.6  # [m/s] per [km/h]
 
 
 class ActionMode(enum.StrEnum):
@@ -24,8 +23,9 @@ class ActionMode(enum.StrEnum):
 class SimConfig:
     """Everything that decides how an environment steps, renders and ends.
 
-    The steering action is normalised: -1 .. 1 is -540 .. 540 degrees at the steering
-    wheel (``vehicle.max_steer_wheel_rad``), positive to the left.
+    The steering action is normalised: -1 .. 1 is full lock either way at the steering
+    wheel (``vehicle.max_steer_wheel_rad``, by default
+    :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG` = 540 degrees), positive to the left.
     """
 
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -43,29 +43,23 @@ class SimConfig:
     crash_penalty: float = 10.0  # subtracted from the reward on a crash
 
     def __post_init__(self) -> None:
-        if not self.physics_dt_s > 0:
-            raise ConfigError(f"sim.physics_dt_s: must be > 0, got {self.physics_dt_s}")
-        ratio = self.control_dt_s / self.physics_dt_s
-        if self.control_dt_s <= 0 or abs(ratio - round(ratio)) > 1e-6:
-            raise ConfigError(
-                f"sim.control_dt_s: must be a positive whole multiple of physics_dt_s "
-                f"({self.physics_dt_s}), got {self.control_dt_s}"
-            )
-        if not 0 < self.cruise_speed_mps <= self.vehicle.max_speed_mps:
-            raise ConfigError(
-                f"sim.cruise_speed_mps: must be in (0, {self.vehicle.max_speed_mps}], "
-                f"got {self.cruise_speed_mps}"
-            )
-        if not self.route_length_m > 0:
-            raise ConfigError(f"sim.route_length_m: must be > 0, got {self.route_length_m}")
-        if self.timeout_s is not None and not self.timeout_s > 0:
-            raise ConfigError(f"sim.timeout_s: must be > 0 or null, got {self.timeout_s}")
+        check(isinstance(self.camera, CameraConfig), "sim.camera", "must be a CameraConfig")
+        check(isinstance(self.vehicle, VehicleParams), "sim.vehicle", "must be a VehicleParams")
+        positive(self.physics_dt_s, "sim.physics_dt_s")
+        control_dt_s = positive(self.control_dt_s, "sim.control_dt_s")
+        ratio = control_dt_s / self.physics_dt_s
+        check(abs(ratio - round(ratio)) <= 1e-6, "sim.control_dt_s",
+              f"must be a positive whole multiple of physics_dt_s ({self.physics_dt_s}), "
+              f"got {self.control_dt_s}")
+        in_range(self.cruise_speed_mps, "sim.cruise_speed_mps", low=0.0, low_open=True,
+                 high=self.vehicle.max_speed_mps)
+        positive(self.route_length_m, "sim.route_length_m")
+        if self.timeout_s is not None:
+            positive(self.timeout_s, "sim.timeout_s")
         for name in ("start_lateral_noise_m", "start_yaw_noise_rad", "crash_penalty"):
-            v = getattr(self, name)
-            if not (v >= 0 and math.isfinite(v)):
-                raise ConfigError(f"sim.{name}: must be a finite number >= 0, got {v}")
-        if not isinstance(self.action_mode, ActionMode):
-            raise ConfigError(f"sim.action_mode: one of {[m.value for m in ActionMode]}")
+            non_negative(getattr(self, name), f"sim.{name}")
+        check(isinstance(self.action_mode, ActionMode), "sim.action_mode",
+              f"one of {[m.value for m in ActionMode]}, got {self.action_mode!r}")
 
     @property
     def substeps(self) -> int:

@@ -10,7 +10,8 @@ Model (rear-axle reference point, world frame x east, y north, yaw counter-clock
     yaw' = v tan(delta) / L          delta = steer_wheel / steering_ratio
 
 The driver commands the *steering-wheel* angle (as in the paper: +-540 deg at the wheel is
-full lock, 36 deg at the road wheels with a ratio of 15) and a target speed.
+full lock, :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`; 36 deg at the road wheels with
+a ratio of 15) and a target speed.
 
 Steering actuator, per physics step, in this order:
 
@@ -45,7 +46,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import all_finite, finite, non_negative, positive
+from cildrive.core.config import check
+from cildrive.core.units import FULL_LOCK_WHEEL_RAD
 
 PHYSICS_DT_S = 0.02  # default physics step [s]; the env steps 5 of them per 0.1 s control step
 
@@ -72,7 +75,7 @@ class VehicleParams:
     wheelbase_m: float = 2.9
     rear_overhang_m: float = 0.9  # rear axle to rear bumper
     steering_ratio: float = 15.0  # steering-wheel angle / road-wheel angle
-    max_steer_wheel_rad: float = math.radians(540.0)  # full lock at the steering wheel
+    max_steer_wheel_rad: float = FULL_LOCK_WHEEL_RAD  # full lock at the steering wheel
     max_steer_wheel_rate_radps: float = math.radians(720.0)
     steer_lag_s: float = 0.1  # first-order actuator time constant; 0 = no lag
     max_accel_mps2: float = 2.5
@@ -86,30 +89,18 @@ class VehicleParams:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, int | float):
-                raise ConfigError(f"VehicleParams.{f.name}: expected a number, got {value!r}")
-            if not math.isfinite(value):
-                raise ConfigError(f"VehicleParams.{f.name}: must be finite, got {value!r}")
+            finite(getattr(self, f.name), f"vehicle.{f.name}")
         for name in _POSITIVE:
-            if getattr(self, name) <= 0:
-                raise ConfigError(f"VehicleParams.{name}: must be > 0, got {getattr(self, name)!r}")
+            positive(getattr(self, name), f"vehicle.{name}")
         for name in _NON_NEGATIVE:
-            if getattr(self, name) < 0:
-                raise ConfigError(
-                    f"VehicleParams.{name}: must be >= 0, got {getattr(self, name)!r}"
-                )
-        if self.wheelbase_m + self.rear_overhang_m > self.length_m:
-            raise ConfigError(
-                "VehicleParams.wheelbase_m: wheelbase_m + rear_overhang_m "
-                f"({self.wheelbase_m} + {self.rear_overhang_m}) exceeds length_m ({self.length_m})"
-            )
-        if self.max_road_wheel_rad >= math.radians(80.0):
-            raise ConfigError(
-                "VehicleParams.max_steer_wheel_rad: max_steer_wheel_rad / steering_ratio is "
-                f"{math.degrees(self.max_road_wheel_rad):.1f} deg at the road wheels; "
-                "must be < 80 deg"
-            )
+            non_negative(getattr(self, name), f"vehicle.{name}")
+        check(self.wheelbase_m + self.rear_overhang_m <= self.length_m, "vehicle.wheelbase_m",
+              f"wheelbase_m + rear_overhang_m ({self.wheelbase_m} + {self.rear_overhang_m}) "
+              f"exceeds length_m ({self.length_m})")
+        check(self.max_road_wheel_rad < math.radians(80.0), "vehicle.max_steer_wheel_rad",
+              f"max_steer_wheel_rad / steering_ratio is "
+              f"{math.degrees(self.max_road_wheel_rad):.1f} deg at the road wheels; "
+              "must be < 80 deg")
 
     @property
     def max_road_wheel_rad(self) -> float:
@@ -171,8 +162,8 @@ class VehicleBatch:
             raise ValueError(f"VehicleBatch.reset: {poses.shape[0]} poses for {k} vehicles")
         poses = np.broadcast_to(poses, (k, 3))
         speed = np.broadcast_to(np.asarray(speed_mps, dtype=np.float64), (k,))
-        if not (np.all(np.isfinite(poses)) and np.all(np.isfinite(speed))):
-            raise ValueError("VehicleBatch.reset: poses and speeds must be finite")
+        all_finite(poses, "VehicleBatch.reset: poses", error=ValueError)
+        all_finite(speed, "VehicleBatch.reset: speed_mps", error=ValueError)
         if np.any(speed < 0) or np.any(speed > self.params.max_speed_mps):
             raise ValueError(
                 f"VehicleBatch.reset: speed_mps must be in [0, {self.params.max_speed_mps}]"
@@ -241,15 +232,14 @@ class VehicleBatch:
         [0, max_speed_mps]. Inactive vehicles keep their whole state.
         """
         p = self.params
-        if not (dt_s > 0 and math.isfinite(dt_s)):
-            raise ValueError(f"VehicleBatch.step: dt_s must be positive, got {dt_s!r}")
+        positive(dt_s, "VehicleBatch.step: dt_s", error=ValueError)
         cmd = _per_vehicle(steer_wheel_cmd_rad, self.n)
         target = _per_vehicle(target_speed_mps, self.n)
         mask = None if active is None else np.asarray(active, dtype=bool).reshape(self.n)
         act_cmd = cmd if mask is None else cmd[mask]
         act_target = target if mask is None else target[mask]
-        if not (np.isfinite(act_cmd).all() and np.isfinite(act_target).all()):
-            raise ValueError("VehicleBatch.step: commands must be finite")
+        all_finite(act_cmd, "VehicleBatch.step: steer_wheel_cmd_rad", error=ValueError)
+        all_finite(act_target, "VehicleBatch.step: target_speed_mps", error=ValueError)
 
         # Steering: clip -> first-order lag (exact) -> rate limit.
         lim = p.max_steer_wheel_rad
