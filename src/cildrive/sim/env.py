@@ -17,20 +17,18 @@ crash details (what was hit, where), start id, purpose.
 from __future__ import annotations
 
 import os
-from dataclasses import fields, replace
 from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.config import build, to_plain
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.batch import DriveBatch
-from cildrive.sim.camera import CameraConfig
 from cildrive.sim.config import ActionMode, SimConfig
 from cildrive.sim.scene import Scene
-from cildrive.sim.vehicle import VehicleParams
+from cildrive.sim.scene_io import load_scene
 
 SceneSource = str | os.PathLike[str] | Scene
 
@@ -39,38 +37,23 @@ def resolve_scene(scene: SceneSource) -> Scene:
     """A Scene object, a built-in scene name, or a scene file path -> a Scene."""
     if isinstance(scene, Scene):
         return scene
-    from cildrive.sim.scene_io import load_scene
-
     return load_scene(scene)
 
 
 def make_config(config: SimConfig | dict[str, Any] | None = None, **overrides: Any) -> SimConfig:
     """A SimConfig from a config, a dict of its fields (nested dicts for camera and
-    vehicle allowed), and keyword overrides on top."""
+    vehicle allowed: they change only the keys they name), and keyword overrides on top;
+    built by the typed config loader, so a bad key or value is one ConfigError."""
     base = config if isinstance(config, SimConfig) else SimConfig()
     values = dict(config) if isinstance(config, dict) else {}
     values.update(overrides)
-    known = {f.name for f in fields(SimConfig)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ConfigError(f"sim: unknown key(s) {unknown}; known: {sorted(known)}")
-    for key, cls in (("camera", CameraConfig), ("vehicle", VehicleParams)):
-        if isinstance(values.get(key), dict):
-            sub = values[key]
-            sub_known = {f.name for f in fields(cls)}
-            bad = sorted(set(sub) - sub_known)
-            if bad:
-                raise ConfigError(f"sim.{key}: unknown key(s) {bad}; known: {sorted(sub_known)}")
-            values[key] = replace(getattr(base, key), **sub)
-    if "action_mode" in values:
-        try:
-            values["action_mode"] = ActionMode(values["action_mode"])
-        except ValueError:
-            raise ConfigError(
-                f"sim.action_mode: one of {[m.value for m in ActionMode]}, "
-                f"got {values['action_mode']!r}"
-            ) from None
-    return replace(base, **values)
+    raw = to_plain(base)
+    for key, value in values.items():
+        if isinstance(value, dict) and isinstance(raw.get(key), dict):
+            raw[key] = {**raw[key], **value}
+        else:
+            raw[key] = value
+    return build(SimConfig, raw, "sim.")
 
 
 def observation_space(config: SimConfig) -> spaces.Dict:
