@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from cildrive.core.errors import ConfigError
+from cildrive.core.units import FULL_LOCK_WHEEL_DEG
 from cildrive.expert.driver import ExpertDriver
 from cildrive.expert.noise import NoiseConfig, SteeringNoise
 from cildrive.rollout.harness import run_episodes
@@ -131,9 +132,9 @@ def test_noise_changes_the_applied_steering_but_not_the_label() -> None:
     _, rows = steps_of(Constant(), ALWAYS)
     label = np.array([s["steer_label_wheel_deg"] for _, s in rows])
     applied = np.array([s["steer_applied_wheel_deg"] for _, s in rows])
-    assert label == pytest.approx(0.05 * 540.0)  # the driver's own steering, always
+    assert label == pytest.approx(0.05 * FULL_LOCK_WHEEL_DEG)  # the driver's own steering, always
     assert np.abs(applied - label).max() > 20.0
-    assert np.abs(applied - label).max() <= ALWAYS.max_steer * 540.0 + 1e-9
+    assert np.abs(applied - label).max() <= ALWAYS.max_steer * FULL_LOCK_WHEEL_DEG + 1e-9
 
 
 def test_with_noise_the_expert_labels_its_corrections() -> None:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from cildrive.core.errors import ConfigError
+from cildrive.core.units import FULL_LOCK_WHEEL_DEG, FULL_LOCK_WHEEL_RAD
 from cildrive.sim.vehicle import PHYSICS_DT_S, VehicleBatch, VehicleParams
 
 DT = PHYSICS_DT_S
@@ -34,7 +35,7 @@ def test_straight_line_is_x_equals_v_t() -> None:
     assert vb.speed_mps[0] == pytest.approx(5.0, abs=1e-12)
 
 
-@pytest.mark.parametrize("steer_wheel_deg", [270.0, -540.0, 45.0])
+@pytest.mark.parametrize("steer_wheel_deg", [270.0, -FULL_LOCK_WHEEL_DEG, 45.0])
 def test_constant_steering_drives_the_closed_form_circle(steer_wheel_deg: float) -> None:
     p = VehicleParams()
     s = math.radians(steer_wheel_deg)
@@ -70,13 +71,14 @@ def test_circle_radius_after_the_lag_settles() -> None:
 
 def test_steering_ratio_maps_full_lock_to_36_degrees_and_clips() -> None:
     p = VehicleParams()
+    assert p.max_steer_wheel_rad == FULL_LOCK_WHEEL_RAD  # the one constant
     assert p.max_road_wheel_rad == pytest.approx(math.radians(36.0))
     assert p.min_turn_radius_m == pytest.approx(2.9 / math.tan(math.radians(36.0)))
     vb = VehicleBatch(2, p)
     vb.reset(slice(None), np.zeros((2, 3)))
     for _ in range(200):
-        vb.step(np.array([math.radians(1000.0), -math.radians(540.0)]), 0.0, DT)
-    np.testing.assert_allclose(vb.steer_wheel_rad, [math.radians(540), -math.radians(540)])
+        vb.step(np.array([math.radians(1000.0), -FULL_LOCK_WHEEL_RAD]), 0.0, DT)
+    np.testing.assert_allclose(vb.steer_wheel_rad, [FULL_LOCK_WHEEL_RAD, -FULL_LOCK_WHEEL_RAD])
     np.testing.assert_allclose(vb.steer_road_rad, [math.radians(36), -math.radians(36)])
 
 

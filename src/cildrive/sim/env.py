@@ -7,7 +7,8 @@ Observation (a dict):
                 ``follow`` unless a purpose provider is set (``env.unwrapped.batch``)
 Action (float32):
     ``[steer]`` or ``[steer, target_speed_mps]`` (``SimConfig.action_mode``); ``steer`` in
-    -1 .. 1 is -540 .. 540 degrees at the steering wheel, positive to the left.
+    -1 .. 1 is full lock either way at the steering wheel (-540 .. 540 degrees,
+    :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`), positive to the left.
 Reward: metres of route progress in the step, minus ``crash_penalty`` on a crash.
 Terminated: a crash or the end of the route; truncated: the timeout.
 ``info``: pose [x, y, yaw], speed, progress, route completion, lateral error, outcome,
