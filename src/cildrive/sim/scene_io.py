@@ -26,6 +26,8 @@ import yaml
 from shapely.geometry import Point, Polygon
 
 from cildrive.core.errors import SceneError
+from cildrive.core.io import write_text_atomic
+from cildrive.sim.builtin import BUILTIN_SCENES
 from cildrive.sim.scene import (
     DEFAULT_COLOUR,
     DEFAULT_HEIGHT_M,
@@ -79,8 +81,6 @@ def scene_schema() -> dict[str, Any]:
 # ------------------------------------------------------------------------------ loading
 def load_scene(source: str | os.PathLike[str]) -> Scene:
     """A scene from a built-in name (``narrow_track``, ``parking_lot``) or a YAML file path."""
-    from cildrive.sim.builtin import BUILTIN_SCENES
-
     text = os.fspath(source)
     if text in BUILTIN_SCENES:
         return BUILTIN_SCENES[text]()
@@ -418,7 +418,5 @@ def dump_scene(scene: Scene, path: str | os.PathLike[str], *, force: bool = Fals
         raise SceneError("exists; pass --force to overwrite it", file=str(out))
     text = scene_to_yaml(scene)
     scene_from_dict(yaml.safe_load(text), file=str(out))  # never write what we cannot read
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(out)
+    write_text_atomic(out, text)
     return out
