@@ -217,6 +217,8 @@ def _preload_llvm_users() -> None:
     Mesa; creating the first context does, so this runs at the top of
     :func:`create_context`.)
     """
+    # lazy: Triton is optional and heavy, and must be loaded just before Mesa, so it is
+    # imported here, by name, when the first context is made; never at module level.
     try:
         if importlib.util.find_spec("triton") is not None:
             importlib.import_module("triton._C.libtriton")
