@@ -9,13 +9,13 @@ import pytest
 
 from cildrive.core.errors import ConfigError
 from cildrive.core.purposes import DrivingPurpose
-from cildrive.navigation.planner import GlobalPlanner, command_for
+from cildrive.navigation.planner import GlobalPlanner, Plan, command_for
 from cildrive.navigation.purpose import PurposeConfig, PurposeSelector
 from cildrive.sim.scene import Scene
 from cildrive.sim.testing import TEE_ARMS, junction
 
 
-def plan_to(scene: Scene, start: tuple[float, float, float], arm: str):  # type: ignore[no-untyped-def]
+def plan_to(scene: Scene, start: tuple[float, float, float], arm: str) -> Plan:
     planner = GlobalPlanner(scene)
     edge, _ = planner.graph.locate(*start)
     succ = planner.graph.successors(edge)
