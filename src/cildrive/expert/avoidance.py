@@ -38,6 +38,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 import shapely
+from numpy.typing import ArrayLike
 from shapely.geometry import LineString
 
 from cildrive.core.checks import non_negative, positive
@@ -244,7 +245,7 @@ def _piece_near_zero(geom: object, base: np.ndarray, normal: np.ndarray) -> tupl
     """[lo, hi] of the piece of a probe (cut with the drivable area) at or nearest to 0."""
     best, best_gap = (0.0, 0.0), math.inf
     for part in getattr(geom, "geoms", [geom]):
-        if part.is_empty or part.geom_type != "LineString":  # type: ignore[attr-defined]
+        if part.is_empty or part.geom_type != "LineString":
             continue
         t = (shapely.get_coordinates(part) - base) @ normal
         a, b = float(t.min()), float(t.max())
@@ -271,7 +272,7 @@ def _nearest_free(sign: float, lo: np.ndarray, hi: np.ndarray, reach: float,
     return c
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def _runs(mask: ArrayLike) -> list[tuple[int, int]]:
     """(first, last) index of every run of True in a boolean array."""
     m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]]).astype(np.int8)
     edges = np.diff(m)

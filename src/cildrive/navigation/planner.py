@@ -70,7 +70,7 @@ def crossings_on(route: Route, intersections: tuple[Intersection, ...]) -> tuple
             continue
         edges = np.diff(np.concatenate([[False], inside, [False]]).astype(np.int8))
         starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
-        for i0, i1 in zip(starts, ends, strict=True):
+        for i0, i1 in zip(starts.tolist(), ends.tolist(), strict=True):  # as ints
             if i1 >= len(pts) - 1 and i0 == i1:
                 continue  # the route ends as it touches the zone
             h_in = float(heading[max(i0 - 1, 0)])

@@ -168,9 +168,10 @@ class DriveBatch:
         stepped = running if active is None else (running & active)
         self._update_progress(np.flatnonzero(stepped))
         self.time_s[stepped] += cfg.control_dt_s
-        for i in np.flatnonzero(stepped):
-            if self.crash[i] is not None:
-                self.crash[i]["time_s"] = float(self.time_s[i])
+        for i in np.flatnonzero(stepped).tolist():
+            crash = self.crash[i]
+            if crash is not None:
+                crash["time_s"] = float(self.time_s[i])
         route_len = np.array([r.length_m if r is not None else math.inf for r in self.routes])
         done_route = stepped & ~newly_crashed & (
             self.progress_m >= route_len - ROUTE_END_TOLERANCE_M

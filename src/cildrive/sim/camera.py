@@ -30,6 +30,7 @@ import logging
 import math
 from dataclasses import dataclass
 from importlib import resources
+from typing import Any, TypeVar, cast
 
 import moderngl
 import numpy as np
@@ -57,6 +58,8 @@ log = logging.getLogger(__name__)
 
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 RGB = tuple[float, float, float]
+_GL = TypeVar("_GL")  # an OpenGL object of moderngl's
+_NO_COMMANDS = np.zeros((0, 5), np.uint32)  # no indirect draws (as draw_commands gives)
 
 __all__ = ["Appearance", "CameraConfig", "GroundFilter", "Renderer", "create_context"]
 
@@ -230,7 +233,8 @@ def create_context() -> moderngl.Context:
     """A standalone, headless OpenGL 4.3 context: EGL first, then the platform default."""
     _preload_llvm_users()
     errors = []
-    for kwargs in ({"backend": "egl"}, {}):
+    attempts: tuple[dict[str, Any], ...] = ({"backend": "egl"}, {})
+    for kwargs in attempts:
         try:
             return moderngl.create_standalone_context(require=GL_VERSION, **kwargs)
         except Exception as exc:  # moderngl's loaders raise plain Exceptions
@@ -259,7 +263,7 @@ class Renderer:
         self.scene, self.camera, self.max_batch = scene, camera, max_batch
         self._owns_ctx = ctx is None
         self.ctx: moderngl.Context | None = create_context() if ctx is None else ctx
-        self._objects: list = []  # every OpenGL object made here, released by close()
+        self._objects: list[Any] = []  # every OpenGL object made here, released by close()
         self._layers: dict[int, Layers] = {}
         self._per_pass = min(max_batch, MAX_LAYERS)
         self._looks = np.tile(Appearance.default().block_rows(), (max_batch, 1, 1))
@@ -273,16 +277,23 @@ class Renderer:
     def _activate(self) -> None:
         """Make this Renderer's context current: another context (another Renderer's, say)
         may have been made current since. ``__enter__`` without ``__exit__`` just binds."""
-        self.ctx.__enter__()
+        self._context.__enter__()
 
-    def _gl(self, obj):
+    @property
+    def _context(self) -> moderngl.Context:
+        """The live context (``ctx`` is None once closed)."""
+        if self.ctx is None:
+            raise RendererError("this Renderer is closed")
+        return self.ctx
+
+    def _gl(self, obj: _GL) -> _GL:
         self._objects.append(obj)
         return obj
 
     def _build(self) -> None:
         self._activate()
         self._lens()
-        ctx, cam = self.ctx, self.camera
+        ctx, cam = self._context, self.camera
         self._per_pass = min(self._per_pass, int(ctx.info["GL_MAX_ARRAY_TEXTURE_LAYERS"]))
         t = self._per_pass
         layer_ext = next((e for e in LAYER_EXTENSIONS if e in ctx.extensions), None)
@@ -297,14 +308,15 @@ class Renderer:
             vertex_shader=head + _shader(f"{name}_vs.glsl"),
             fragment_shader="#version 330\n" + _shader(f"{name}_fs.glsl")))
             for name in ("sky", "ground", "obstacle")}
-        for prog in progs.values():
-            prog["Frame"].binding, prog["Looks"].binding = 0, 1
+        for prog in progs.values():  # a program's member is typed as any kind of member
+            cast(moderngl.UniformBlock, prog["Frame"]).binding = 0
+            cast(moderngl.UniformBlock, prog["Looks"]).binding = 1
         self._frame = np.zeros(t * 20, np.float32)  # Frame block: view_proj[t], eye[t]
         self._frame_ubo = self._gl(ctx.buffer(reserve=self._frame.nbytes, dynamic=True))
         self._looks_ubo = self._gl(ctx.buffer(reserve=t * 7 * 16, dynamic=True))
         quad = self._gl(ctx.buffer(np.array([0, 1, 2, 0, 2, 3], np.int32).tobytes()))
 
-        self._sky_vao = None
+        self._sky_vao: moderngl.VertexArray | None = None
         y_h = math.tan(cam.pitch_rad) * cam.aspect / cam.half_fov_tan  # the horizon's NDC y
         y_lo = max(-1.0, y_h - 6.0 / cam.height)  # 3 px below it, under the ground's edge
         if y_lo < 1.0:
@@ -324,8 +336,9 @@ class Renderer:
                                 else moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
         self._texture.repeat_x = self._texture.repeat_y = False  # plain ground beyond
         (w_m, h_m), (x0, y0) = image.size_m, image.origin_xy_m
-        progs["ground"]["u_uv"].value = (1.0 / w_m, 1.0 / h_m, -x0 / w_m, -y0 / h_m)
-        self._ground_vao = None
+        u_uv = cast(moderngl.Uniform, progs["ground"]["u_uv"])
+        u_uv.value = (1.0 / w_m, 1.0 / h_m, -x0 / w_m, -y0 / h_m)
+        self._ground_vao: moderngl.VertexArray | None = None
         vertices, indices = ground_mesh(
             half_fov_tan=cam.half_fov_tan, aspect=cam.aspect, mount_z_m=cam.mount_z_m,
             pitch_rad=cam.pitch_rad, to_clip=self._view_proj(
@@ -337,7 +350,7 @@ class Renderer:
                 index_buffer=self._gl(ctx.buffer(indices.tobytes()))))
 
         self._mesh = obstacle_mesh(self.scene)
-        self._obstacle_vao = None
+        self._obstacle_vao: moderngl.VertexArray | None = None
         if len(self._mesh.indices):  # the camera index comes per instance (base instance)
             cams = np.arange(t, dtype=np.float32)
             self._obstacle_vao = self._gl(ctx.vertex_array(
@@ -356,7 +369,7 @@ class Renderer:
         if layers is None:
             if len(self._layers) >= 3:
                 self._layers.pop(next(iter(self._layers))).release()
-            layers = Layers(self.ctx, self.camera.width, self.camera.height, count)
+            layers = Layers(self._context, self.camera.width, self.camera.height, count)
         self._layers[count] = layers  # most recently used last
         return layers
 
@@ -402,7 +415,7 @@ class Renderer:
 
     def _render_pass(self, c0: int, c1: int, view_proj: np.ndarray, eyes: np.ndarray,
                      visible: np.ndarray | None, out: np.ndarray) -> None:
-        ctx, k, t, frame = self.ctx, c1 - c0, self._per_pass, self._frame
+        ctx, k, t, frame = self._context, c1 - c0, self._per_pass, self._frame
         frame[: k * 16] = view_proj[c0:c1].ravel()
         frame[t * 16: t * 16 + 4 * k] = eyes[c0:c1].ravel()
         self._frame_ubo.write(frame)
@@ -420,8 +433,9 @@ class Renderer:
         fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         # Obstacles first, so that the sky and the ground (at depth 1, drawn with <=) skip
         # the pixels obstacles cover.
-        commands = draw_commands(self._mesh.index_start, visible) if visible is not None else []
-        if len(commands):
+        commands = (draw_commands(self._mesh.index_start, visible) if visible is not None
+                    else _NO_COMMANDS)
+        if len(commands) and self._obstacle_vao is not None:  # commands imply obstacles
             ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
             ctx.depth_func, ctx.front_face, ctx.cull_face = "<", "cw", "back"  # drawn flipped
             if self._indirect.size < commands.nbytes:

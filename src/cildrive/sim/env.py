@@ -18,7 +18,7 @@ crash details (what was hit, where), start id, purpose.
 from __future__ import annotations
 
 import os
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -81,7 +81,8 @@ def action_space(config: SimConfig) -> spaces.Box:
 class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
     """One vehicle in a scene of the embedded simulator (see the module docstring)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    # gymnasium declares metadata an instance attribute, so it cannot be a ClassVar here
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(
         self,

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -29,9 +30,10 @@ log = logging.getLogger(__name__)
 TRACK_MAX_CURVATURE_PER_M = 0.14  # generated tracks curve no tighter than the paper's
 LOT_MAX_CURVATURE_PER_M = 0.1  # generated lot corners likewise
 LOT_WIDTH_RANGE_M = (2.7, 10.0)
+_T = TypeVar("_T")
 
 
-def _pick(rng: np.random.Generator, options: tuple):
+def _pick(rng: np.random.Generator, options: tuple[_T, ...]) -> _T:
     return options[int(rng.integers(len(options)))]
 
 
@@ -168,7 +170,7 @@ KINDS: dict[str, tuple[Callable, Callable[..., Scene]]] = {
 }
 
 
-def generate_scene(kind: str, seed: int, **options) -> Scene:
+def generate_scene(kind: str, seed: int, **options: Any) -> Scene:
     """A random scene of ``kind`` ("narrow_track" or "parking_lot") from ``seed``.
 
     All randomness comes from ``numpy.random.default_rng(seed)``: the same seed gives an

@@ -9,6 +9,8 @@ and reads every layer back with one ``glGetTexImage``.
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Callable
+from typing import Any
 
 import moderngl
 import numpy as np
@@ -35,11 +37,12 @@ _GL_FUNCTIONS = {  # name: argument types (all return void but glCheckFramebuffe
 }
 
 
-def _gl_loader(ctx: moderngl.Context):
+def _gl_loader(ctx: moderngl.Context) -> Callable[[str], int | None]:
     """name -> OpenGL function address: glcontext's own loader (any platform), else EGL's."""
-    glcontext = getattr(ctx.mglo, "_context", None)
+    glcontext: Any = getattr(ctx.mglo, "_context", None)  # glcontext's untyped backend
     if hasattr(glcontext, "load"):
-        return glcontext.load
+        load: Callable[[str], int | None] = glcontext.load
+        return load
     proc = ctypes.CDLL("libEGL.so.1").eglGetProcAddress
     proc.restype, proc.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
     return lambda name: proc(name.encode())
@@ -51,7 +54,7 @@ class Layers:
 
     def __init__(self, ctx: moderngl.Context, width: int, height: int, count: int) -> None:
         load = _gl_loader(ctx)
-        self._fn = {}
+        self._fn: dict[str, Any] = {}  # name -> ctypes function (signatures differ)
         for name, args in _GL_FUNCTIONS.items():
             address = load(name)
             if not address:

@@ -22,6 +22,7 @@ import numpy as np
 import shapely
 from PIL import Image, ImageDraw
 from shapely.geometry import LineString, Polygon
+from shapely.geometry.base import BaseGeometry
 from shapely.ops import substring
 
 from cildrive.sim.scene import GroundMaterial, Scene
@@ -145,7 +146,7 @@ def _material_map(scene: Scene, rows: int, cols: int, to_px: _PixelMap) -> np.nd
     return out
 
 
-def _mask(geom, rows: int, cols: int, to_px: _PixelMap) -> np.ndarray:
+def _mask(geom: BaseGeometry, rows: int, cols: int, to_px: _PixelMap) -> np.ndarray:
     """Texels inside a (multi)polygon, holes and islands in holes included."""
     img = Image.new("L", (cols, rows), 0)
     draw = ImageDraw.Draw(img)
@@ -157,7 +158,7 @@ def _mask(geom, rows: int, cols: int, to_px: _PixelMap) -> np.ndarray:
     return np.asarray(img) > 0
 
 
-def _polygons(geom) -> list[Polygon]:
+def _polygons(geom: BaseGeometry) -> list[Polygon]:
     return [g for g in shapely.get_parts(geom) if isinstance(g, Polygon) and not g.is_empty]
 
 
@@ -173,7 +174,7 @@ def _noise_eval(noise: tuple[Image.Image, float], r0: int, r1: int, cols: int) -
     """Smooth value noise, about [-1, 1], on texture rows r0..r1 (the lattice, resampled)."""
     grid, step = noise
     box = (0.0, r0 / step, cols / step, r1 / step)
-    return np.asarray(grid.resize((cols, r1 - r0), Image.BICUBIC, box=box))
+    return np.asarray(grid.resize((cols, r1 - r0), Image.Resampling.BICUBIC, box=box))
 
 
 def _marking_layers(scene: Scene) -> list[tuple[tuple[float, float, float], list[np.ndarray]]]:
@@ -182,7 +183,8 @@ def _marking_layers(scene: Scene) -> list[tuple[tuple[float, float, float], list
     for marking in scene.markings:
         pts = np.asarray(marking.points, np.float64)
         pieces = _dashes(pts, marking.dash_m) if marking.dash_m else [pts]
-        out = layers.setdefault(tuple(marking.colour), [])
+        r, g, b = marking.colour  # a tuple already; unpacked so the key is typed as RGB
+        out = layers.setdefault((r, g, b), [])
         for piece in pieces:
             out.extend(_stroke(piece, marking.width_m))
     return list(layers.items())

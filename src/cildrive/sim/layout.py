@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import shapely
 import shapely.affinity
 from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.base import BaseGeometry
 
 from cildrive.core.errors import SceneError
 from cildrive.sim import measure
@@ -37,6 +39,7 @@ from cildrive.sim.scene import (
     Pose2D,
     Road,
     Scene,
+    Segment,
     StartPose,
     rectangle,
     segments_end,
@@ -132,7 +135,9 @@ def _ring_sides(g: RingGrid, clear_m: float) -> list[list[tuple]]:
     ]
     sides = []
     for k, (length, events) in enumerate(specs):
-        prims, pos = [], 0.0
+        # tagged pieces: ("L", length), ("N", node key), ("A", radius, angle)
+        prims: list[tuple[Any, ...]] = []
+        pos = 0.0
         for at, key in events:
             prims += [("L", at - pos), ("N", key)]
             pos = at
@@ -156,11 +161,11 @@ def _ring_sides(g: RingGrid, clear_m: float) -> list[list[tuple]]:
     return sides
 
 
-def _advance(x: float, y: float, h: float, seg) -> tuple[float, float, float]:
+def _advance(x: float, y: float, h: float, seg: Segment) -> tuple[float, float, float]:
     return segments_end((x, y), h, (seg,))
 
 
-def _to_segment(p: tuple):
+def _to_segment(p: tuple[Any, ...]) -> Segment:
     return LineSegment(length_m=float(p[1])) if p[0] == "L" else ArcSegment(
         radius_m=float(p[1]), angle_rad=float(p[2]))
 
@@ -194,8 +199,10 @@ def ring_grid_roads(g: RingGrid, material: GroundMaterial) -> tuple[list[Node], 
             x, y, h = _advance(x, y, h, _to_segment(p))
     first = next(i for i, p in enumerate(prims) if p[0] == "N")
     order = prims[first:] + prims[:first] + [prims[first]]
-    roads, start_key, pose_iter = [], order[0][1], iter(poses)
-    start_h, segs = next(pose_iter)[2], []
+    roads: list[Road] = []
+    start_key, pose_iter = order[0][1], iter(poses)
+    start_h = next(pose_iter)[2]
+    segs: list[Segment] = []
     for p in order[1:]:
         if p[0] != "N":
             if not (p[0] == "L" and p[1] <= 1e-9):
@@ -315,7 +322,7 @@ def junction_zones(scene: Scene, margin_m: float = JUNCTION_ZONE_MARGIN_M
 
 
 def edge_markings(
-    drivable, inset_m: float, width_m: float, colour: tuple[float, float, float],
+    drivable: BaseGeometry, inset_m: float, width_m: float, colour: tuple[float, float, float],
     dash_m: tuple[float, float] | None = None,
 ) -> tuple[Marking, ...]:
     """Lines painted along every edge of the drivable area, ``inset_m`` inside it."""

@@ -9,6 +9,7 @@ that stick into the aisles.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -47,6 +48,7 @@ from cildrive.sim.scene import (
     transform_points,
 )
 
+RGB = tuple[float, float, float]  # linear RGB
 CAR_PALETTE = (
     (0.55, 0.1, 0.1), (0.05, 0.12, 0.4), (0.7, 0.7, 0.7), (0.04, 0.04, 0.05),
     (0.85, 0.85, 0.82), (0.1, 0.3, 0.12), (0.6, 0.45, 0.05), (0.3, 0.32, 0.35),
@@ -204,15 +206,17 @@ def _bays_and_pillars(layout: LotLayout, scene: Scene) -> tuple[list[_Bay], list
 
 
 def _obstacle(oid: str, kind: ObstacleKind, x: float, y: float, yaw: float, length: float,
-              width: float, height: float | None = None, colour=None) -> Obstacle:
+              width: float, height: float | None = None, colour: RGB | None = None) -> Obstacle:
+    r, g, b = colour or DEFAULT_COLOUR[kind]
     return Obstacle(id=oid, kind=kind, pose=Pose2D(x=float(x), y=float(y), yaw=_wrap(yaw)),
                     length_m=float(length), width_m=float(width),
                     height_m=float(height if height is not None else DEFAULT_HEIGHT_M[kind]),
-                    colour=tuple(float(c) for c in (colour or DEFAULT_COLOUR[kind])),
+                    colour=(float(r), float(g), float(b)),
                     shape=DEFAULT_SHAPE[kind])
 
 
-def _parked_car(oid: str, bay: _Bay, rng: np.random.Generator, colours) -> Obstacle:
+def _parked_car(oid: str, bay: _Bay, rng: np.random.Generator,
+                colours: Sequence[RGB]) -> Obstacle:
     nx, ny = bay.normal
     yaw = math.atan2(ny, nx) + (math.pi if rng.random() < 0.5 else 0.0)
     yaw += float(rng.uniform(-0.02, 0.02))
@@ -224,7 +228,7 @@ def _parked_car(oid: str, bay: _Bay, rng: np.random.Generator, colours) -> Obsta
                      rng.uniform(1.74, 1.84), rng.uniform(1.4, 1.65), colour)
 
 
-def _intruding_car(oid: str, bay: _Bay, depth_m: float, colour) -> Obstacle:
+def _intruding_car(oid: str, bay: _Bay, depth_m: float, colour: RGB) -> Obstacle:
     length, (nx, ny) = 4.5, bay.normal
     shift = bay.depth_m / 2.0 + depth_m - length / 2.0
     return _obstacle(oid, ObstacleKind.PARKED_CAR, bay.centre[0] + shift * nx,
@@ -277,7 +281,7 @@ def _perimeter(extent: tuple[float, float, float, float], pad: float = 0.6) -> l
     ]
 
 
-def _bay_lines(bays: list[_Bay], colour) -> tuple[Marking, ...]:
+def _bay_lines(bays: list[_Bay], colour: RGB) -> tuple[Marking, ...]:
     seen, out = set(), []
     for bay in bays:
         c, nrm = np.asarray(bay.centre), np.asarray(bay.normal)
@@ -325,10 +329,10 @@ def _place_intrusions(layout: LotLayout, scene: Scene, bays: list[_Bay], walls: 
                                  key=layout.name)
             continue
         out.append(car)
-    for k, spec in enumerate(layout.edge_intrusions):
-        if spec.road not in scene.road_by_id:
-            raise SceneError(f"edge intrusion {k}: no road {spec.road!r}", key=layout.name)
-        obs = _edge_obstacles(scene, spec, k)
+    for k, edge in enumerate(layout.edge_intrusions):
+        if edge.road not in scene.road_by_id:
+            raise SceneError(f"edge intrusion {k}: no road {edge.road!r}", key=layout.name)
+        obs = _edge_obstacles(scene, edge, k)
         if any(o.footprint.distance(zones) < 4.0 or o.footprint.intersects(hard) for o in obs):
             if layout.strict:
                 raise SceneError(f"edge intrusion {k} is too near a junction", key=layout.name)

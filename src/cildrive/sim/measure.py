@@ -77,7 +77,8 @@ def _end_clearance_m(scene: Scene, node_id: str, margin_m: float) -> float:
     return (max(widths) / 2.0 if scene.node_degree[node_id] >= 2 else 0.0) + margin_m
 
 
-def cross_section(area: BaseGeometry, at: np.ndarray, normal: np.ndarray, half_m: float):
+def cross_section(area: BaseGeometry, at: np.ndarray, normal: np.ndarray,
+                  half_m: float) -> LineString | None:
     """The piece of ``area`` along the line through ``at`` in direction ``normal``.
 
     Returns the LineString piece that contains ``at``, or ``None``.

@@ -21,9 +21,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from cildrive.sim.ground import GroundImage, encode, ground_image
-from cildrive.sim.scene import ObstacleKind, ObstacleShape, Scene
+from cildrive.sim.scene import Obstacle, ObstacleKind, ObstacleShape, Scene
 
 __all__ = ["GroundImage", "ObstacleMesh", "draw_commands", "encode", "ground_image",
            "ground_mesh", "obstacle_mesh"]
@@ -141,7 +142,7 @@ class _MeshBuilder:
         self.idx: list[np.ndarray] = []
         self.n = 0
 
-    def face(self, corners: np.ndarray, colour, seed: np.ndarray) -> None:
+    def face(self, corners: np.ndarray, colour: ArrayLike, seed: ArrayLike) -> None:
         """A planar convex polygon (K, 3), counter-clockwise seen from outside, in one
         colour (3,) or one per corner (K, 3)."""
         normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
@@ -154,14 +155,14 @@ class _MeshBuilder:
         self.idx.append((fan + self.n).astype(np.uint32).ravel())
         self.n += k
 
-    def prism(self, ring: np.ndarray, z0: float, z1: float, side, top, seed,
-              top_ring: np.ndarray | None = None) -> None:
+    def prism(self, ring: np.ndarray, z0: float, z1: float, side: ArrayLike, top: ArrayLike,
+              seed: ArrayLike, top_ring: np.ndarray | None = None) -> None:
         """A convex footprint ``ring`` (K, 2, CCW) extruded from z0 to z1, with sides and a
         top (no bottom); ``top_ring`` (edges parallel to ``ring``'s) tapers it. ``side`` is
         one colour or a (bottom, top) pair of colours."""
         k = len(ring)
         upper = ring if top_ring is None else top_ring
-        bottom, top_c = (side, side) if np.ndim(side) == 1 else side
+        bottom, top_c = (side, side) if np.ndim(side) == 1 else np.asarray(side)
         colours = np.array([bottom, bottom, top_c, top_c], np.float32)
         for i in range(k):
             j = (i + 1) % k
@@ -169,7 +170,8 @@ class _MeshBuilder:
             self.face(quad, colours, seed)
         self.face(np.column_stack([upper, np.full(k, z1)]), top, seed)
 
-    def cone(self, ring: np.ndarray, apex: np.ndarray, colour, seed) -> None:
+    def cone(self, ring: np.ndarray, apex: np.ndarray, colour: ArrayLike,
+             seed: ArrayLike) -> None:
         k = len(ring)
         for i in range(k):
             a, b = ring[i], ring[(i + 1) % k]
@@ -199,11 +201,11 @@ def obstacle_mesh(scene: Scene) -> ObstacleMesh:
     )
 
 
-def _add_obstacle(mb: _MeshBuilder, ob, seed: np.ndarray) -> None:
+def _add_obstacle(mb: _MeshBuilder, ob: Obstacle, seed: np.ndarray) -> None:
     x, y, yaw = ob.pose.x, ob.pose.y, ob.pose.yaw
     L, W, H, c = ob.length_m, ob.width_m, ob.height_m, ob.colour
 
-    def rect(length, width, dx=0.0) -> np.ndarray:
+    def rect(length: float, width: float, dx: float = 0.0) -> np.ndarray:
         hl, hw = 0.5 * length, 0.5 * width
         local = np.array([[-hl + dx, -hw], [hl + dx, -hw], [hl + dx, hw], [-hl + dx, hw]])
         return _place(local, x, y, yaw)

@@ -15,7 +15,7 @@ where ``_crash`` is true.
 
 from __future__ import annotations
 
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -36,8 +36,9 @@ from cildrive.sim.env import (
 class CILDriveVectorEnv(VectorEnv):
     """``num_envs`` vehicles in one scene, batched natively."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10,
-                "autoreset_mode": AutoresetMode.NEXT_STEP}
+    # gymnasium declares metadata an instance attribute, so it cannot be a ClassVar here
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": ["rgb_array"], "render_fps": 10, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
@@ -132,7 +133,9 @@ class CILDriveVectorEnv(VectorEnv):
         """Which sub-envs are in an episode that has not ended."""
         return self.batch.outcome == Outcome.RUNNING
 
-    def render(self) -> np.ndarray | None:
+    # gymnasium types a vector env's frames as a tuple; this one returns them stacked in
+    # one (N, H, W, 3) array, as it always has (changing that would break callers)
+    def render(self) -> np.ndarray | None:  # type: ignore[override]
         if self.render_mode == "rgb_array":
             return self.batch.images.copy()
         return None

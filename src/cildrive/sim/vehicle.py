@@ -132,6 +132,15 @@ class VehicleBatch:
     place, so views of them stay valid.
     """
 
+    # the state arrays (N,), all float64; declared for the type checker, made in __init__
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    speed_mps: np.ndarray
+    steer_wheel_rad: np.ndarray
+    speed_integral_m: np.ndarray
+    accel_mps2: np.ndarray
+
     def __init__(self, n: int, params: VehicleParams | None = None) -> None:
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"VehicleBatch: n must be a positive integer, got {n!r}")
