@@ -38,9 +38,10 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 import shapely
+from numpy.typing import ArrayLike
 from shapely.geometry import LineString
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.checks import non_negative, positive
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.scene import Scene
 from cildrive.sim.vehicle import VehicleParams
@@ -67,15 +68,9 @@ class AvoidanceConfig:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"expert.avoidance.{f.name}: must be a finite number, got {v!r}")
-            if v < 0:
-                raise ConfigError(f"expert.avoidance.{f.name}: must be >= 0, got {v!r}")
-        for name in ("station_step_m", "probe_m"):
-            v = getattr(self, name)
-            if v <= 0:
-                raise ConfigError(f"expert.avoidance.{name}: must be > 0, got {v}")
+            non_negative(getattr(self, f.name), f"expert.avoidance.{f.name}")
+        positive(self.station_step_m, "expert.avoidance.station_step_m")
+        positive(self.probe_m, "expert.avoidance.probe_m")
 
 
 @dataclass(frozen=True)
@@ -250,7 +245,7 @@ def _piece_near_zero(geom: object, base: np.ndarray, normal: np.ndarray) -> tupl
     """[lo, hi] of the piece of a probe (cut with the drivable area) at or nearest to 0."""
     best, best_gap = (0.0, 0.0), math.inf
     for part in getattr(geom, "geoms", [geom]):
-        if part.is_empty or part.geom_type != "LineString":  # type: ignore[attr-defined]
+        if part.is_empty or part.geom_type != "LineString":
             continue
         t = (shapely.get_coordinates(part) - base) @ normal
         a, b = float(t.min()), float(t.max())
@@ -277,7 +272,7 @@ def _nearest_free(sign: float, lo: np.ndarray, hi: np.ndarray, reach: float,
     return c
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+def _runs(mask: ArrayLike) -> list[tuple[int, int]]:
     """(first, last) index of every run of True in a boolean array."""
     m = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]]).astype(np.int8)
     edges = np.diff(m)

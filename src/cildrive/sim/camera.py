@@ -24,13 +24,27 @@ of 2 (``sqrt``), which commutes with the lighting's products.
 from __future__ import annotations
 
 import enum
+import importlib
+import importlib.util
+import logging
 import math
 from dataclasses import dataclass
 from importlib import resources
+from typing import Any, TypeVar, cast
 
 import moderngl
 import numpy as np
 
+from cildrive.core.checks import (
+    all_finite,
+    finite,
+    in_range,
+    integer,
+    is_number,
+    non_negative,
+    positive,
+)
+from cildrive.core.config import check
 from cildrive.core.errors import ConfigError, RendererError
 from cildrive.sim.gl_layers import Layers
 from cildrive.sim.ground import encode, ground_image
@@ -40,8 +54,12 @@ from cildrive.sim.scene import Scene
 GL_VERSION = 430  # multi-draw indirect with a base instance
 LAYER_EXTENSIONS = ("GL_ARB_shader_viewport_layer_array", "GL_AMD_vertex_shader_layer")
 MAX_LAYERS = 512  # cameras per pass: the uniform blocks must stay under 64 KiB
+log = logging.getLogger(__name__)
+
 EGL_PACKAGES = "libegl1 libegl-mesa0 libgl1-mesa-dri"
 RGB = tuple[float, float, float]
+_GL = TypeVar("_GL")  # an OpenGL object of moderngl's
+_NO_COMMANDS = np.zeros((0, 5), np.uint32)  # no indirect draws (as draw_commands gives)
 
 __all__ = ["Appearance", "CameraConfig", "GroundFilter", "Renderer", "create_context"]
 
@@ -72,32 +90,24 @@ class CameraConfig:
     texture_seed: int = 0  # seeds the ground's noise
 
     def __post_init__(self) -> None:
-        for key in ("width", "height", "texture_seed"):
-            value = getattr(self, key)
-            if not isinstance(value, int) or isinstance(value, bool):
-                raise ConfigError(f"camera.{key}: must be an integer, got {value!r}")
-        for key in ("hfov_deg", "mount_x_m", "mount_y_m", "mount_z_m", "pitch_rad", "near_m",
-                    "far_m", "texel_m", "ground_margin_m"):
-            value = getattr(self, key)
-            if not isinstance(value, int | float) or not math.isfinite(value):
-                raise ConfigError(f"camera.{key}: must be a finite number, got {value!r}")
-        checks = (
-            ("width", 1 <= self.width <= 8192, "must be in [1, 8192] pixels"),
-            ("height", 1 <= self.height <= 8192, "must be in [1, 8192] pixels"),
-            ("hfov_deg", 10.0 < self.hfov_deg < 170.0, "must be in (10, 170) degrees"),
-            ("mount_z_m", self.mount_z_m > 0.0, "must be above the ground (> 0)"),
-            ("pitch_rad", abs(self.pitch_rad) < 1.4, "must be in (-1.4, 1.4) rad"),
-            ("near_m", self.near_m > 0.0, "must be > 0"),
-            ("far_m", self.far_m > self.near_m, "must be greater than near_m"),
-            ("texel_m", 0.005 <= self.texel_m <= 5.0, "must be in [0.005, 5] m"),
-            ("ground_margin_m", self.ground_margin_m >= 0.0, "must be >= 0"),
-            ("ground_filter", self.ground_filter in {f.value for f in GroundFilter},
-             f"must be one of {', '.join(f.value for f in GroundFilter)}"),
-            ("texture_seed", self.texture_seed >= 0, "must be >= 0"),
-        )
-        for key, ok, reason in checks:
-            if not ok:
-                raise ConfigError(f"camera.{key}: {reason}, got {getattr(self, key)!r}")
+        integer(self.width, "camera.width", low=1, high=8192)  # [px]
+        integer(self.height, "camera.height", low=1, high=8192)  # [px]
+        integer(self.texture_seed, "camera.texture_seed", low=0)
+        in_range(self.hfov_deg, "camera.hfov_deg", low=10.0, high=170.0, low_open=True,
+                 high_open=True)
+        finite(self.mount_x_m, "camera.mount_x_m")
+        finite(self.mount_y_m, "camera.mount_y_m")
+        positive(self.mount_z_m, "camera.mount_z_m")  # above the ground
+        in_range(self.pitch_rad, "camera.pitch_rad", low=-1.4, high=1.4, low_open=True,
+                 high_open=True)
+        positive(self.near_m, "camera.near_m")
+        check(finite(self.far_m, "camera.far_m") > self.near_m, "camera.far_m",
+              f"must be greater than near_m ({self.near_m}), got {self.far_m!r}")
+        in_range(self.texel_m, "camera.texel_m", low=0.005, high=5.0)
+        non_negative(self.ground_margin_m, "camera.ground_margin_m")
+        check(self.ground_filter in {f.value for f in GroundFilter}, "camera.ground_filter",
+              f"must be one of {', '.join(f.value for f in GroundFilter)}, "
+              f"got {self.ground_filter!r}")
         half_vfov_rad = math.atan(self.half_fov_tan / self.aspect)
         if half_vfov_rad + abs(self.pitch_rad) > math.radians(85.0):
             raise ConfigError(
@@ -140,20 +150,15 @@ class Appearance:
         for key in ("sun_rgb", "ambient_rgb", "sky_zenith_rgb", "sky_horizon_rgb",
                     "ground_tint_rgb", "obstacle_phase"):
             value = getattr(self, key)
-            if len(value) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in value):
-                raise ConfigError(f"appearance.{key}: must be 3 finite numbers >= 0, "
-                                  f"got {value!r}")
-        checks = (
-            ("sun_azimuth_rad", math.isfinite(self.sun_azimuth_rad), "must be finite"),
-            ("sun_elevation_rad", abs(self.sun_elevation_rad) <= math.pi / 2,
-             "must be in [-pi/2, pi/2]"),
-            ("ground_brightness", 0.0 <= self.ground_brightness <= 4.0, "must be in [0, 4]"),
-            ("ground_noise", -1.0 <= self.ground_noise <= 1.0, "must be in [-1, 1]"),
-            ("obstacle_jitter", 0.0 <= self.obstacle_jitter <= 1.0, "must be in [0, 1]"),
-        )
-        for key, ok, reason in checks:
-            if not ok:
-                raise ConfigError(f"appearance.{key}: {reason}, got {getattr(self, key)!r}")
+            check(isinstance(value, tuple | list) and len(value) == 3
+                  and all(is_number(v) and v >= 0.0 for v in value),
+                  f"appearance.{key}", f"must be 3 finite numbers >= 0, got {value!r}")
+        finite(self.sun_azimuth_rad, "appearance.sun_azimuth_rad")
+        in_range(self.sun_elevation_rad, "appearance.sun_elevation_rad", low=-math.pi / 2,
+                 high=math.pi / 2)
+        in_range(self.ground_brightness, "appearance.ground_brightness", low=0.0, high=4.0)
+        in_range(self.ground_noise, "appearance.ground_noise", low=-1.0, high=1.0)
+        in_range(self.obstacle_jitter, "appearance.obstacle_jitter", low=0.0, high=1.0)
 
     @classmethod
     def default(cls) -> Appearance:
@@ -211,24 +216,25 @@ def _preload_llvm_users() -> None:
     Triton later in the same process (torch imports it lazily, e.g. when timm builds a
     model) crashes with a segmentation fault; the other order works. So a process that
     renders and then trains or runs a policy (the demo, the test suite) loads Triton
-    first. Without Triton installed this does nothing.
+    first. Without Triton installed this does nothing. (Importing moderngl does not load
+    Mesa; creating the first context does, so this runs at the top of
+    :func:`create_context`.)
     """
-    import importlib
-    import importlib.util
-    import logging
-
+    # lazy: Triton is optional and heavy, and must be loaded just before Mesa, so it is
+    # imported here, by name, when the first context is made; never at module level.
     try:
         if importlib.util.find_spec("triton") is not None:
             importlib.import_module("triton._C.libtriton")
     except Exception:  # a broken Triton must not stop the simulator
-        logging.getLogger(__name__).debug("could not preload triton", exc_info=True)
+        log.debug("could not preload triton", exc_info=True)
 
 
 def create_context() -> moderngl.Context:
     """A standalone, headless OpenGL 4.3 context: EGL first, then the platform default."""
     _preload_llvm_users()
     errors = []
-    for kwargs in ({"backend": "egl"}, {}):
+    attempts: tuple[dict[str, Any], ...] = ({"backend": "egl"}, {})
+    for kwargs in attempts:
         try:
             return moderngl.create_standalone_context(require=GL_VERSION, **kwargs)
         except Exception as exc:  # moderngl's loaders raise plain Exceptions
@@ -257,7 +263,7 @@ class Renderer:
         self.scene, self.camera, self.max_batch = scene, camera, max_batch
         self._owns_ctx = ctx is None
         self.ctx: moderngl.Context | None = create_context() if ctx is None else ctx
-        self._objects: list = []  # every OpenGL object made here, released by close()
+        self._objects: list[Any] = []  # every OpenGL object made here, released by close()
         self._layers: dict[int, Layers] = {}
         self._per_pass = min(max_batch, MAX_LAYERS)
         self._looks = np.tile(Appearance.default().block_rows(), (max_batch, 1, 1))
@@ -271,16 +277,23 @@ class Renderer:
     def _activate(self) -> None:
         """Make this Renderer's context current: another context (another Renderer's, say)
         may have been made current since. ``__enter__`` without ``__exit__`` just binds."""
-        self.ctx.__enter__()
+        self._context.__enter__()
 
-    def _gl(self, obj):
+    @property
+    def _context(self) -> moderngl.Context:
+        """The live context (``ctx`` is None once closed)."""
+        if self.ctx is None:
+            raise RendererError("this Renderer is closed")
+        return self.ctx
+
+    def _gl(self, obj: _GL) -> _GL:
         self._objects.append(obj)
         return obj
 
     def _build(self) -> None:
         self._activate()
         self._lens()
-        ctx, cam = self.ctx, self.camera
+        ctx, cam = self._context, self.camera
         self._per_pass = min(self._per_pass, int(ctx.info["GL_MAX_ARRAY_TEXTURE_LAYERS"]))
         t = self._per_pass
         layer_ext = next((e for e in LAYER_EXTENSIONS if e in ctx.extensions), None)
@@ -295,14 +308,15 @@ class Renderer:
             vertex_shader=head + _shader(f"{name}_vs.glsl"),
             fragment_shader="#version 330\n" + _shader(f"{name}_fs.glsl")))
             for name in ("sky", "ground", "obstacle")}
-        for prog in progs.values():
-            prog["Frame"].binding, prog["Looks"].binding = 0, 1
+        for prog in progs.values():  # a program's member is typed as any kind of member
+            cast(moderngl.UniformBlock, prog["Frame"]).binding = 0
+            cast(moderngl.UniformBlock, prog["Looks"]).binding = 1
         self._frame = np.zeros(t * 20, np.float32)  # Frame block: view_proj[t], eye[t]
         self._frame_ubo = self._gl(ctx.buffer(reserve=self._frame.nbytes, dynamic=True))
         self._looks_ubo = self._gl(ctx.buffer(reserve=t * 7 * 16, dynamic=True))
         quad = self._gl(ctx.buffer(np.array([0, 1, 2, 0, 2, 3], np.int32).tobytes()))
 
-        self._sky_vao = None
+        self._sky_vao: moderngl.VertexArray | None = None
         y_h = math.tan(cam.pitch_rad) * cam.aspect / cam.half_fov_tan  # the horizon's NDC y
         y_lo = max(-1.0, y_h - 6.0 / cam.height)  # 3 px below it, under the ground's edge
         if y_lo < 1.0:
@@ -322,8 +336,9 @@ class Renderer:
                                 else moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
         self._texture.repeat_x = self._texture.repeat_y = False  # plain ground beyond
         (w_m, h_m), (x0, y0) = image.size_m, image.origin_xy_m
-        progs["ground"]["u_uv"].value = (1.0 / w_m, 1.0 / h_m, -x0 / w_m, -y0 / h_m)
-        self._ground_vao = None
+        u_uv = cast(moderngl.Uniform, progs["ground"]["u_uv"])
+        u_uv.value = (1.0 / w_m, 1.0 / h_m, -x0 / w_m, -y0 / h_m)
+        self._ground_vao: moderngl.VertexArray | None = None
         vertices, indices = ground_mesh(
             half_fov_tan=cam.half_fov_tan, aspect=cam.aspect, mount_z_m=cam.mount_z_m,
             pitch_rad=cam.pitch_rad, to_clip=self._view_proj(
@@ -335,7 +350,7 @@ class Renderer:
                 index_buffer=self._gl(ctx.buffer(indices.tobytes()))))
 
         self._mesh = obstacle_mesh(self.scene)
-        self._obstacle_vao = None
+        self._obstacle_vao: moderngl.VertexArray | None = None
         if len(self._mesh.indices):  # the camera index comes per instance (base instance)
             cams = np.arange(t, dtype=np.float32)
             self._obstacle_vao = self._gl(ctx.vertex_array(
@@ -354,7 +369,7 @@ class Renderer:
         if layers is None:
             if len(self._layers) >= 3:
                 self._layers.pop(next(iter(self._layers))).release()
-            layers = Layers(self.ctx, self.camera.width, self.camera.height, count)
+            layers = Layers(self._context, self.camera.width, self.camera.height, count)
         self._layers[count] = layers  # most recently used last
         return layers
 
@@ -376,8 +391,7 @@ class Renderer:
         if poses.ndim != 2 or poses.shape[1] != 3 or not 1 <= n <= self.max_batch:
             raise RendererError(f"poses: expected shape (N, 3) with 1 <= N <= {self.max_batch}, "
                                 f"got {poses.shape}")
-        if not np.isfinite(poses).all():
-            raise RendererError("poses: contain NaN or infinite values")
+        all_finite(poses, "poses", error=RendererError)
         shape = (n, self.camera.height, self.camera.width, 3)
         if out is None:
             out = np.empty(shape, np.uint8)
@@ -401,7 +415,7 @@ class Renderer:
 
     def _render_pass(self, c0: int, c1: int, view_proj: np.ndarray, eyes: np.ndarray,
                      visible: np.ndarray | None, out: np.ndarray) -> None:
-        ctx, k, t, frame = self.ctx, c1 - c0, self._per_pass, self._frame
+        ctx, k, t, frame = self._context, c1 - c0, self._per_pass, self._frame
         frame[: k * 16] = view_proj[c0:c1].ravel()
         frame[t * 16: t * 16 + 4 * k] = eyes[c0:c1].ravel()
         self._frame_ubo.write(frame)
@@ -419,8 +433,9 @@ class Renderer:
         fbo.clear(0.0, 0.0, 0.0, 1.0, depth=1.0)
         # Obstacles first, so that the sky and the ground (at depth 1, drawn with <=) skip
         # the pixels obstacles cover.
-        commands = draw_commands(self._mesh.index_start, visible) if visible is not None else []
-        if len(commands):
+        commands = (draw_commands(self._mesh.index_start, visible) if visible is not None
+                    else _NO_COMMANDS)
+        if len(commands) and self._obstacle_vao is not None:  # commands imply obstacles
             ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
             ctx.depth_func, ctx.front_face, ctx.cull_face = "<", "cw", "back"  # drawn flipped
             if self._indirect.size < commands.nbytes:

@@ -7,7 +7,8 @@ Observation (a dict):
                 ``follow`` unless a purpose provider is set (``env.unwrapped.batch``)
 Action (float32):
     ``[steer]`` or ``[steer, target_speed_mps]`` (``SimConfig.action_mode``); ``steer`` in
-    -1 .. 1 is -540 .. 540 degrees at the steering wheel, positive to the left.
+    -1 .. 1 is full lock either way at the steering wheel (-540 .. 540 degrees,
+    :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`), positive to the left.
 Reward: metres of route progress in the step, minus ``crash_penalty`` on a crash.
 Terminated: a crash or the end of the route; truncated: the timeout.
 ``info``: pose [x, y, yaw], speed, progress, route completion, lateral error, outcome,
@@ -17,20 +18,18 @@ crash details (what was hit, where), start id, purpose.
 from __future__ import annotations
 
 import os
-from dataclasses import fields, replace
-from typing import Any, ClassVar
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from cildrive.core.errors import ConfigError
+from cildrive.core.config import build, to_plain
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.batch import DriveBatch
-from cildrive.sim.camera import CameraConfig
 from cildrive.sim.config import ActionMode, SimConfig
 from cildrive.sim.scene import Scene
-from cildrive.sim.vehicle import VehicleParams
+from cildrive.sim.scene_io import load_scene
 
 SceneSource = str | os.PathLike[str] | Scene
 
@@ -39,38 +38,23 @@ def resolve_scene(scene: SceneSource) -> Scene:
     """A Scene object, a built-in scene name, or a scene file path -> a Scene."""
     if isinstance(scene, Scene):
         return scene
-    from cildrive.sim.scene_io import load_scene
-
     return load_scene(scene)
 
 
 def make_config(config: SimConfig | dict[str, Any] | None = None, **overrides: Any) -> SimConfig:
     """A SimConfig from a config, a dict of its fields (nested dicts for camera and
-    vehicle allowed), and keyword overrides on top."""
+    vehicle allowed: they change only the keys they name), and keyword overrides on top;
+    built by the typed config loader, so a bad key or value is one ConfigError."""
     base = config if isinstance(config, SimConfig) else SimConfig()
     values = dict(config) if isinstance(config, dict) else {}
     values.update(overrides)
-    known = {f.name for f in fields(SimConfig)}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise ConfigError(f"sim: unknown key(s) {unknown}; known: {sorted(known)}")
-    for key, cls in (("camera", CameraConfig), ("vehicle", VehicleParams)):
-        if isinstance(values.get(key), dict):
-            sub = values[key]
-            sub_known = {f.name for f in fields(cls)}
-            bad = sorted(set(sub) - sub_known)
-            if bad:
-                raise ConfigError(f"sim.{key}: unknown key(s) {bad}; known: {sorted(sub_known)}")
-            values[key] = replace(getattr(base, key), **sub)
-    if "action_mode" in values:
-        try:
-            values["action_mode"] = ActionMode(values["action_mode"])
-        except ValueError:
-            raise ConfigError(
-                f"sim.action_mode: one of {[m.value for m in ActionMode]}, "
-                f"got {values['action_mode']!r}"
-            ) from None
-    return replace(base, **values)
+    raw = to_plain(base)
+    for key, value in values.items():
+        if isinstance(value, dict) and isinstance(raw.get(key), dict):
+            raw[key] = {**raw[key], **value}
+        else:
+            raw[key] = value
+    return build(SimConfig, raw, "sim.")
 
 
 def observation_space(config: SimConfig) -> spaces.Dict:
@@ -97,7 +81,8 @@ def action_space(config: SimConfig) -> spaces.Box:
 class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
     """One vehicle in a scene of the embedded simulator (see the module docstring)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
+    # gymnasium declares metadata an instance attribute, so it cannot be a ClassVar here
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 10}  # noqa: RUF012
 
     def __init__(
         self,
