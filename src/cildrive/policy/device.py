@@ -2,7 +2,8 @@
 
 ``precision: auto`` means bf16 autocast where the hardware runs bf16 natively (a CPU
 with AVX512-BF16 or AMX-BF16, read from ``/proc/cpuinfo``; a CUDA GPU that supports it),
-and fp32 elsewhere. Training and the runtime predictor decide the same way.
+and fp32 elsewhere. Training and the runtime predictor decide the same way, and run the
+network inside the same context (:func:`autocast`).
 """
 
 from __future__ import annotations
@@ -41,3 +42,13 @@ def autocast_dtype(precision: Precision, device: torch.device) -> torch.dtype | 
     if device.type == "cuda":
         return torch.bfloat16 if torch.cuda.is_bf16_supported() else None
     return torch.bfloat16 if cpu_has_bf16() else None
+
+
+def autocast(device: torch.device, dtype: torch.dtype | None) -> torch.autocast:
+    """The one autocast context of a forward pass: ``dtype`` (from :func:`autocast_dtype`)
+    on ``device``, or a disabled context (plain fp32) for None.
+
+    Training steps, validation and the predictor all enter this, so they run the network
+    in the same precision.
+    """
+    return torch.autocast(device.type, dtype=dtype or torch.float32, enabled=dtype is not None)

@@ -24,7 +24,7 @@ from cildrive.policy.checkpoint import (
     model_from_checkpoint,
 )
 from cildrive.policy.config import Decode
-from cildrive.policy.device import autocast_dtype
+from cildrive.policy.device import autocast, autocast_dtype
 from cildrive.policy.preprocess import resize_images
 
 
@@ -66,8 +66,7 @@ class Predictor:
         if self.model_config.speed_input:
             speed = torch.as_tensor(np.asarray(speeds_mps, dtype=np.float32).reshape(-1),
                                     device=self.device)
-        with torch.autocast(self.device.type, dtype=self.dtype or torch.float32,
-                            enabled=self.dtype is not None):
+        with autocast(self.device, self.dtype):
             return self.model(x, self.branch_of[p], speed)["logits"].float()
 
     def predict(self, images: np.ndarray, purposes: np.ndarray,

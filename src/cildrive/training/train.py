@@ -36,7 +36,7 @@ from cildrive.core.errors import CheckpointError, ConfigError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import load_checkpoint
-from cildrive.policy.device import autocast_dtype, pick_device
+from cildrive.policy.device import autocast, autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
 from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
@@ -77,8 +77,7 @@ class Stepper:
     def loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         """(loss, logits) of a batch; the logits only of each sample's own branch."""
         m = self.cfg.model
-        with torch.autocast(self.device.type, dtype=self.dtype or torch.float32,
-                            enabled=self.dtype is not None):
+        with autocast(self.device, self.dtype):
             out = self.model(batch["image"], batch["branch"],
                              batch["speed"] if m.speed_input else None)
         logits = out["logits"].float()
@@ -188,8 +187,7 @@ def validate(model: torch.nn.Module, frames: FrameTable, idx: np.ndarray, cfg: T
     logits_all, losses = [], []
     for s in range(0, idx.size, cfg.train.eval_batch_size):
         b = make_batch(frames, idx[s:s + cfg.train.eval_batch_size], bins, device)
-        with torch.autocast(device.type, dtype=dtype or torch.float32,
-                            enabled=dtype is not None):
+        with autocast(device, dtype):
             out = model(b["image"], b["branch"], b["speed"] if cfg.model.speed_input else None)
         logits = out["logits"].float()
         losses.append(F.cross_entropy(logits, b["label"], reduction="sum").item())
