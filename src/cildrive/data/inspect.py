@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 
+from cildrive.core.io import atomic_path
 from cildrive.data.format import OUTCOME_NAMES, STEER_NORM_WHEEL_DEG
 from cildrive.data.reader import Dataset
 
@@ -196,7 +197,6 @@ def save_montage(ds: Dataset, out: str | os.PathLike[str], *, frames: int = 16,
         r, c = divmod(k, columns)
         grid[r * (th + 2):r * (th + 2) + th, c * (tw + 2):c * (tw + 2) + tw] = tile
     out = Path(out)
-    tmp = out.with_name(out.name + ".tmp.png")
-    Image.fromarray(grid).save(tmp)
-    tmp.replace(out)
+    with atomic_path(out) as tmp:
+        Image.fromarray(grid).save(tmp, format="PNG")  # PNG whatever the name's suffix
     return out

@@ -38,10 +38,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import onnx
+import onnxruntime as ort
 import torch
 from torch import nn
 
 from cildrive.core.errors import CheckpointError, CildriveError, ConfigError
+from cildrive.core.io import atomic_path
 from cildrive.core.provenance import VERSION
 from cildrive.policy.checkpoint import branch_index, load_checkpoint, model_from_checkpoint
 from cildrive.policy.network import BranchedPolicy
@@ -105,11 +108,9 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
     sample = _inputs(2, h, w, speed_input, seed=PARITY_SEED + 1)
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
+    # moved into place only once the model has passed its checks; removed otherwise
+    with atomic_path(out) as tmp:
         _export(wrapper, sample, tmp, names, opset, file)
-        import onnx
-
         proto = onnx.load(str(tmp))
         meta = _metadata(ck, cfg, bins, names)
         for key, value in meta.items():
@@ -128,10 +129,6 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
                                       f"diff| {diff:.2e} (tolerance {PROB_TOLERANCE:.0e}), "
                                       f"argmax agreement {100 * agree:.1f} %; nothing "
                                       f"written", file=file)
-        tmp.replace(out)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
     info.update(inputs={n: _shape(n, h, w) for n in names},
                 outputs={"probs": ["batch", bins.num_classes]}, bytes=out.stat().st_size,
                 metadata=meta)
@@ -171,8 +168,6 @@ def _inputs(n: int, h: int, w: int, speed_input: bool, *, seed: int
 def _parity(wrapper: OnnxPolicy, path: Path, h: int, w: int,
             speed_input: bool) -> tuple[float, float]:
     """(max |prob diff|, argmax agreement) of onnxruntime against PyTorch."""
-    import onnxruntime as ort
-
     batch = _inputs(PARITY_BATCH, h, w, speed_input, seed=PARITY_SEED)
     with torch.no_grad():
         ref = wrapper(*batch).numpy()
@@ -205,8 +200,6 @@ def _metadata(ck: dict[str, Any], cfg: Any, bins: Any, names: list[str]) -> dict
 
 def read_metadata(onnx_path: str | os.PathLike[str]) -> dict[str, Any]:
     """The cildrive metadata of an exported model, JSON values decoded."""
-    import onnx
-
     proto = onnx.load(str(onnx_path), load_external_data=False)
     return {e.key: e.value if e.key in _TEXT_KEYS else json.loads(e.value)
             for e in proto.metadata_props}

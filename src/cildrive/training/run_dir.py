@@ -8,7 +8,6 @@ distributed run writes.
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import shutil
 from pathlib import Path
@@ -17,6 +16,7 @@ from typing import Any
 import yaml
 
 from cildrive.core.errors import ConfigError
+from cildrive.core.io import atomic_path, write_json, write_text_atomic
 from cildrive.policy.checkpoint import save_checkpoint
 from cildrive.training.config import TrainConfig
 
@@ -52,14 +52,12 @@ class RunFiles:
 
     def write_json(self, name: str, value: Any) -> Path:
         path = self.out / name
-        tmp = path.with_name(f".{name}.tmp")
-        tmp.write_text(json.dumps(value, indent=1) + "\n", encoding="utf-8")
-        tmp.replace(path)
+        write_json(path, value, indent=1)
         return path
 
     def write_config(self, cfg: TrainConfig) -> Path:
         path = self.out / "config.yaml"
-        path.write_text(yaml.safe_dump(cfg.to_dict(), sort_keys=False), encoding="utf-8")
+        write_text_atomic(path, yaml.safe_dump(cfg.to_dict(), sort_keys=False))
         return path
 
     def save_epoch(self, state: dict[str, Any], epoch: int, is_best: bool) -> None:
@@ -82,8 +80,9 @@ class RunFiles:
             self._write_rows(keep)
 
     def _write_rows(self, rows: list[dict[str, Any]]) -> None:
+        """Rewrite the CSV (header and ``rows``) atomically; new epochs are appended."""
         assert self._columns is not None
-        with self.csv.open("w", newline="") as f:
+        with atomic_path(self.csv) as tmp, tmp.open("w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=self._columns, extrasaction="ignore")
             w.writeheader()
             w.writerows(rows)

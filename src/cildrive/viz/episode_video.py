@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from cildrive.core.errors import DatasetError
+from cildrive.core.io import atomic_path
 from cildrive.data.format import FRAME_RATE_HZ, STEER_NORM_WHEEL_DEG
 from cildrive.data.inspect import labelled_frame
 from cildrive.data.reader import Dataset
@@ -53,18 +54,12 @@ def make_video(path: str | os.PathLike[str], episode: int, out: str | os.PathLik
                            file=str(out))
     if scale < 1:
         raise DatasetError(f"scale must be at least 1, got {scale}", file=str(out))
-    tmp = out.with_name(f".{out.name}.tmp{suffix}")
-    with Dataset(path) as ds:
+    with Dataset(path) as ds, atomic_path(out) as tmp:
         frames = _labelled(ds, episode, scale)
-        try:
-            if suffix == ".gif":
-                _write_gif(frames, tmp, fps)
-            else:
-                _write_mp4(frames, tmp, fps)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-    tmp.replace(out)
+        if suffix == ".gif":
+            _write_gif(frames, tmp, fps)
+        else:
+            _write_mp4(frames, tmp, fps)
     return out
 
 
