@@ -53,7 +53,7 @@ FRAME_FIELDS: tuple[Field, ...] = (
     Field("steer_label_wheel_deg", "float32", "deg",
           "the expert's clean steering command at the steering wheel, positive left"),
     Field("steer_label_norm", "float32", "1",
-          "steer_label_wheel_deg / 540, in -1..1 (written by the writer)"),
+          f"steer_label_wheel_deg / {STEER_NORM_WHEEL_DEG:g}, in -1..1 (written by the writer)"),
     Field("purpose", "int8", "enum", "driving purpose, index into attribute purpose_order"),
     Field("speed_mps", "float32", "m/s", "vehicle speed"),
     Field("pose_x_m", "float64", "m", "rear-axle position, x east"),

@@ -18,7 +18,7 @@ from cildrive.core.io import atomic_path
 from cildrive.data.format import OUTCOME_NAMES, STEER_NORM_WHEEL_DEG
 from cildrive.data.reader import Dataset
 
-STEER_BINS = 18  # 60 degrees of steering wheel each, over -540 .. 540
+STEER_BINS = 18  # histogram bins over -full lock .. full lock (60 degrees each)
 BAR_WIDTH = 40  # characters of the longest histogram bar
 PURPOSE_COLOURS = {  # RGB, one per purpose name
     "follow": (90, 170, 255),

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from cildrive.core.purposes import PURPOSE_ORDER
+from cildrive.core.units import FULL_LOCK_WHEEL_DEG
 from cildrive.data.format import DEFAULT_COMPRESSION, FRAME_RATE_HZ, EpisodeData
 from cildrive.data.writer import DatasetWriter
 
@@ -66,7 +67,8 @@ def synthetic_episode(run_id: int, length: int, image_shape: Sequence[int] = (12
     if images is None:
         images = synthetic_images(length, image_shape, seed=seed + run_id)
     t = np.arange(length)
-    steer = np.clip(300 * np.sin(0.1 * t + run_id) + rng.normal(0, 20, length), -540, 540)
+    steer = np.clip(300 * np.sin(0.1 * t + run_id) + rng.normal(0, 20, length),
+                    -FULL_LOCK_WHEEL_DEG, FULL_LOCK_WHEEL_DEG)
     frames = {
         "image": images[:length],
         "steer_label_wheel_deg": steer,
@@ -75,7 +77,8 @@ def synthetic_episode(run_id: int, length: int, image_shape: Sequence[int] = (12
         "pose_x_m": np.cumsum(rng.random(length)) + 1000.0 * run_id,
         "pose_y_m": np.cumsum(rng.normal(0, 0.1, length)),
         "pose_yaw_rad": rng.uniform(-np.pi, np.pi, length),
-        "applied_steer_wheel_deg": np.clip(steer + rng.normal(0, 30, length), -540, 540),
+        "applied_steer_wheel_deg": np.clip(steer + rng.normal(0, 30, length),
+                                           -FULL_LOCK_WHEEL_DEG, FULL_LOCK_WHEEL_DEG),
         "applied_target_speed_mps": np.full(length, 15 / 3.6),
         "crashed": (t == length - 1) & (run_id % 3 == 1),
         "time_s": t / FRAME_RATE_HZ,

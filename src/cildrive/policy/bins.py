@@ -15,13 +15,14 @@ import numpy as np
 import torch
 
 from cildrive.core.errors import ConfigError
+from cildrive.core.units import FULL_LOCK_WHEEL_DEG
 from cildrive.policy.config import Decode
 
 
 @dataclass(frozen=True, kw_only=True)
 class SteeringBins:
     num_classes: int = 30
-    max_steer_wheel_deg: float = 540.0  # [deg]
+    max_steer_wheel_deg: float = FULL_LOCK_WHEEL_DEG  # [deg] full lock
 
     def __post_init__(self) -> None:
         if self.num_classes < 2:

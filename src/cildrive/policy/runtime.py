@@ -35,9 +35,10 @@ from typing import Any, Protocol
 import numpy as np
 
 from cildrive.core.errors import ConfigError
-from cildrive.expert.speed import KMH, SpeedRule
+from cildrive.core.units import FULL_LOCK_WHEEL_DEG, KMH
+from cildrive.expert.speed import SpeedRule
 
-STEER_NORM_WHEEL_DEG = 540.0  # the action's steer of 1 is this steering-wheel angle
+STEER_NORM_WHEEL_DEG = FULL_LOCK_WHEEL_DEG  # [deg] the action's steer of 1: full lock
 
 
 class Predictor(Protocol):
