@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from cildrive.core.checks import positive
 from cildrive.core.errors import ConfigError
 from cildrive.core.units import FULL_LOCK_WHEEL_DEG
 from cildrive.policy.config import Decode
@@ -27,8 +28,7 @@ class SteeringBins:
     def __post_init__(self) -> None:
         if self.num_classes < 2:
             raise ConfigError(f"model.num_classes: must be >= 2, got {self.num_classes}")
-        if not self.max_steer_wheel_deg > 0:
-            raise ConfigError("model.max_steer_wheel_deg: must be > 0")
+        positive(self.max_steer_wheel_deg, "model.max_steer_wheel_deg")
 
     @property
     def width_deg(self) -> float:

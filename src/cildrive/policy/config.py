@@ -9,6 +9,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 
+from cildrive.core.checks import in_range, positive
 from cildrive.core.config import check as _check
 from cildrive.core.units import FULL_LOCK_WHEEL_DEG
 
@@ -52,8 +53,7 @@ class ModelConfig:
         _check(self.input_height >= 16 and self.input_width >= 16, "model.input_height",
                f"input must be at least 16 x 16 px, got {self.input_height} x "
                f"{self.input_width}")
-        _check(0.0 <= self.dropout < 1.0, "model.dropout", f"must be in [0, 1), got "
-               f"{self.dropout}")
+        in_range(self.dropout, "model.dropout", low=0, high=1, high_open=True)
         _check(self.num_classes >= 2, "model.num_classes", f"must be >= 2, got "
                f"{self.num_classes}")
-        _check(self.max_steer_wheel_deg > 0, "model.max_steer_wheel_deg", "must be > 0")
+        positive(self.max_steer_wheel_deg, "model.max_steer_wheel_deg")

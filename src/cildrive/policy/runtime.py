@@ -34,6 +34,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from cildrive.core.checks import all_finite, finite, in_range, non_negative, positive
 from cildrive.core.errors import ConfigError
 from cildrive.core.units import FULL_LOCK_WHEEL_DEG, KMH
 from cildrive.expert.speed import SpeedRule
@@ -63,25 +64,14 @@ class RuntimeConfig:
     steer_at_floor: float = 1.0  # |normalised steering| where the floor is reached
 
     def __post_init__(self) -> None:
-        fc = self.filter_cutoff_hz
-        if fc is not None and (isinstance(fc, bool) or not isinstance(fc, int | float)
-                               or not math.isfinite(fc) or fc < 0):
-            raise ConfigError(f"runtime.filter_cutoff_hz: must be a finite number >= 0 or "
-                              f"null, got {fc!r}")
+        if self.filter_cutoff_hz is not None:
+            non_negative(self.filter_cutoff_hz, "runtime.filter_cutoff_hz")
         for key in ("cruise_speed_kmh", "min_speed_mps", "steer_at_floor"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise ConfigError(f"runtime.{key}: must be a finite number, got {v!r}")
-        if not self.cruise_speed_kmh > 0:
-            raise ConfigError(f"runtime.cruise_speed_kmh: must be > 0, "
-                              f"got {self.cruise_speed_kmh}")
-        if not 0 <= self.min_speed_mps <= self.cruise_speed_kmh * KMH:
-            raise ConfigError(f"runtime.min_speed_mps: must be in [0, cruise speed = "
-                              f"{self.cruise_speed_kmh * KMH:.3f} m/s], "
-                              f"got {self.min_speed_mps}")
-        if not 0 < self.steer_at_floor <= 1:
-            raise ConfigError(f"runtime.steer_at_floor: must be in (0, 1], "
-                              f"got {self.steer_at_floor}")
+            finite(getattr(self, key), f"runtime.{key}")
+        cruise_mps = positive(self.cruise_speed_kmh, "runtime.cruise_speed_kmh") * KMH
+        # the floor of the speed rule may not lie above the cruise speed [m/s]
+        in_range(self.min_speed_mps, "runtime.min_speed_mps", low=0, high=cruise_mps)
+        in_range(self.steer_at_floor, "runtime.steer_at_floor", low=0, high=1, low_open=True)
 
     @property
     def filtered(self) -> bool:
@@ -102,10 +92,9 @@ class LowPassFilter:
     """
 
     def __init__(self, cutoff_hz: float | None, dt_s: float, slots: int = 0):
-        if not (dt_s > 0 and math.isfinite(dt_s)):
-            raise ConfigError(f"runtime: the control step must be > 0 s, got {dt_s}")
-        if cutoff_hz is not None and not (cutoff_hz >= 0 and math.isfinite(cutoff_hz)):
-            raise ConfigError(f"runtime.filter_cutoff_hz: must be >= 0, got {cutoff_hz}")
+        positive(dt_s, "runtime.control_dt_s")
+        if cutoff_hz is not None:
+            non_negative(cutoff_hz, "runtime.filter_cutoff_hz")
         self.cutoff_hz, self.dt_s = cutoff_hz, float(dt_s)
         self.gain = -math.expm1(-2.0 * math.pi * cutoff_hz * dt_s) if cutoff_hz else 1.0
         self.state = np.zeros(slots, dtype=np.float64)
@@ -139,9 +128,7 @@ class PolicyDriver:
 
     def __init__(self, predictor: Predictor, config: RuntimeConfig | None = None, *,
                  control_dt_s: float, max_steer_wheel_deg: float = STEER_NORM_WHEEL_DEG):
-        if not (max_steer_wheel_deg > 0 and math.isfinite(max_steer_wheel_deg)):
-            raise ConfigError(f"runtime: max_steer_wheel_deg must be > 0, "
-                              f"got {max_steer_wheel_deg}")
+        positive(max_steer_wheel_deg, "runtime.max_steer_wheel_deg")
         self.predictor = predictor
         self.config = config if config is not None else RuntimeConfig()
         self.control_dt_s = float(control_dt_s)
@@ -170,9 +157,9 @@ class PolicyDriver:
         speeds = np.asarray(obs["speed"], dtype=np.float64).reshape(n)
         raw = np.asarray(self.predictor.predict(images, purposes, speeds),
                          dtype=np.float64).reshape(-1)
-        if raw.size != n or not np.isfinite(raw).all():
-            raise ConfigError(f"runtime: the predictor must return {n} finite angles, got "
-                              f"{raw.size} ({np.count_nonzero(~np.isfinite(raw))} not finite)")
+        if raw.size != n:
+            raise ConfigError(f"runtime: the predictor must return {n} angles, got {raw.size}")
+        all_finite(raw, "runtime: the predictor's angles")
         lim = self.max_steer_wheel_deg
         command = np.clip(self.filter(raw), -lim, lim)
         steer = command / lim

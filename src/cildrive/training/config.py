@@ -17,6 +17,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from cildrive.core.checks import in_range, non_negative, positive
 from cildrive.core.config import SHIPPED_CONFIG_DIR, load_typed, to_plain
 from cildrive.core.config import check as _check
 from cildrive.core.config import shipped_configs as _shipped
@@ -53,18 +54,18 @@ class OptimConfig:
     speed_loss_weight: float = 0.0  # weight of the speed head's L1 loss (speed_head only)
 
     def __post_init__(self) -> None:
-        _check(self.lr > 0, "optim.lr", f"must be > 0, got {self.lr}")
-        _check(self.weight_decay >= 0, "optim.weight_decay", "must be >= 0")
+        positive(self.lr, "optim.lr")
+        non_negative(self.weight_decay, "optim.weight_decay")
         _check(self.batch_size >= 1, "optim.batch_size", f"must be >= 1, got "
                f"{self.batch_size}")
         _check(self.epochs >= 1, "optim.epochs", f"must be >= 1, got {self.epochs}")
         _check(self.schedule in ("constant", "cosine"), "optim.schedule",
                f"must be 'constant' or 'cosine', got {self.schedule!r}")
         _check(self.warmup_steps >= 0, "optim.warmup_steps", "must be >= 0")
-        _check(self.grad_clip is None or self.grad_clip > 0, "optim.grad_clip",
-               "must be > 0 or null")
-        _check(0.0 <= self.label_smoothing < 1.0, "optim.label_smoothing", "must be in [0, 1)")
-        _check(self.speed_loss_weight >= 0, "optim.speed_loss_weight", "must be >= 0")
+        if self.grad_clip is not None:
+            positive(self.grad_clip, "optim.grad_clip")
+        in_range(self.label_smoothing, "optim.label_smoothing", low=0, high=1, high_open=True)
+        non_negative(self.speed_loss_weight, "optim.speed_loss_weight")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,8 +77,8 @@ class DataConfig:
     max_memory_gb: float = 16.0  # refuse to load more images than this into memory
 
     def __post_init__(self) -> None:
-        _check(0.0 <= self.val_fraction < 1.0, "data.val_fraction", "must be in [0, 1)")
-        _check(self.max_memory_gb > 0, "data.max_memory_gb", "must be > 0")
+        in_range(self.val_fraction, "data.val_fraction", low=0, high=1, high_open=True)
+        positive(self.max_memory_gb, "data.max_memory_gb")
         _check(self.samples_per_epoch is None or self.samples_per_epoch >= 1,
                "data.samples_per_epoch", "must be >= 1 or null")
 
