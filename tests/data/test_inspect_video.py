@@ -16,6 +16,7 @@ from cildrive.data.inspect import format_summary, inspect_dataset
 from cildrive.data.synthetic import synthetic_episode
 from cildrive.data.writer import DatasetWriter
 from cildrive.sim.builtin import narrow_track, parking_lot
+from cildrive.viz.draw import save_montage
 from cildrive.viz.episode_video import make_video
 
 SHAPE = (32, 96, 3)
@@ -38,9 +39,9 @@ def _expected() -> dict[str, np.ndarray]:
             for k in ("purpose", "steer_label_wheel_deg", "crashed")}
 
 
-def test_inspect_counts_match_the_data(dataset: Path, tmp_path: Path) -> None:
+def test_inspect_counts_match_the_data(dataset: Path) -> None:
     want = _expected()
-    s = inspect_dataset(dataset, tmp_path / "m.png", montage_frames=5)
+    s = inspect_dataset(dataset)
     assert s["episodes"] == 3 and s["frames"] == sum(LENGTHS)
     assert s["frames_per_purpose"] == {
         name: int((want["purpose"] == i).sum()) for i, name in enumerate(PURPOSE_ORDER)}
@@ -61,8 +62,7 @@ def test_inspect_counts_match_the_data(dataset: Path, tmp_path: Path) -> None:
 
 def test_montage_png_is_written_with_one_tile_per_frame(dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "m.png"
-    s = inspect_dataset(dataset, out, montage_frames=6)
-    assert s["montage"] == str(out)
+    assert save_montage(dataset, out, frames=6) == out
     with Image.open(out) as im:
         w, h = im.size
         pixels = np.asarray(im.convert("RGB"))

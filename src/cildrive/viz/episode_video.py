@@ -19,8 +19,8 @@ import numpy as np
 from cildrive.core.errors import DatasetError
 from cildrive.core.io import atomic_path
 from cildrive.data.format import FRAME_RATE_HZ, STEER_NORM_WHEEL_DEG
-from cildrive.data.inspect import labelled_frame
 from cildrive.data.reader import Dataset
+from cildrive.viz.draw import labelled_frame
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 
