@@ -10,7 +10,7 @@ import pytest
 from PIL import Image
 
 from cildrive.cli.main import main
-from cildrive.core.errors import DatasetError
+from cildrive.core.errors import CildriveError, DatasetError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.inspect import format_summary, inspect_dataset
 from cildrive.data.synthetic import synthetic_episode
@@ -18,6 +18,7 @@ from cildrive.data.writer import DatasetWriter
 from cildrive.sim.builtin import narrow_track, parking_lot
 from cildrive.viz.draw import save_montage
 from cildrive.viz.episode_video import make_video
+from cildrive.viz.video import VideoWriter
 
 SHAPE = (32, 96, 3)
 LENGTHS = (12, 7, 9)
@@ -93,6 +94,25 @@ def test_video_refuses_a_bad_episode_or_type(dataset: Path, tmp_path: Path) -> N
     with pytest.raises(DatasetError, match="unknown video type"):
         make_video(dataset, 0, tmp_path / "x.avi")
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_video_writer_pads_odd_sizes_and_leaves_nothing_on_error(tmp_path: Path) -> None:
+    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
+    frames = np.random.default_rng(0).integers(0, 256, (4, 33, 47, 3), dtype=np.uint8)
+    with VideoWriter(tmp_path / "odd.mp4", fps=10.0) as video:
+        for f in frames:
+            video.send(f)
+    assert imageio_ffmpeg.count_frames_and_secs(str(video.path))[0] == 4
+    (tmp_path / "keep.gif").write_bytes(b"old")
+    with pytest.raises(RuntimeError), VideoWriter(tmp_path / "keep.gif", fps=10.0) as video:
+        video.send(frames[0])
+        raise RuntimeError("the run failed")
+    with pytest.raises(CildriveError, match="frame 1 is"), \
+            VideoWriter(tmp_path / "mixed.mp4", fps=10.0) as video:
+        video.send(frames[0])
+        video.send(frames[0][:32])
+    assert (tmp_path / "keep.gif").read_bytes() == b"old"  # the old file stays as it was
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.gif", "odd.mp4"]
 
 
 def test_cli_data_inspect_and_video(dataset: Path, tmp_path: Path,

@@ -4,12 +4,12 @@ Each frame shows the camera image (scaled up), the driving purpose (named and co
 coded), the steering gauge (the expert's label in white, the applied command in orange),
 speed, time and frame number, and a red border on a crash. MP4 goes through the ffmpeg
 binary that the ``imageio-ffmpeg`` wheel ships (no network, no system ffmpeg); GIF through
-Pillow. The file is written under a temporary name and moved into place when complete.
+Pillow, both through :class:`cildrive.viz.video.VideoWriter`, which writes the file under
+a temporary name and moves it into place when complete.
 """
 
 from __future__ import annotations
 
-import itertools
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -17,12 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from cildrive.core.errors import DatasetError
-from cildrive.core.io import atomic_path
 from cildrive.data.format import FRAME_RATE_HZ, STEER_NORM_WHEEL_DEG
 from cildrive.data.reader import Dataset
 from cildrive.viz.draw import labelled_frame
-
-VIDEO_SUFFIXES = (".mp4", ".gif")
+from cildrive.viz.video import VideoWriter
 
 
 def _labelled(ds: Dataset, episode: int, scale: int) -> Iterator[np.ndarray]:
@@ -47,49 +45,10 @@ def _labelled(ds: Dataset, episode: int, scale: int) -> Iterator[np.ndarray]:
 def make_video(path: str | os.PathLike[str], episode: int, out: str | os.PathLike[str], *,
                scale: int = 2, fps: float = FRAME_RATE_HZ) -> Path:
     """Write episode ``episode`` of the dataset at ``path`` as ``out`` (.mp4 or .gif)."""
-    out = Path(out)
-    suffix = out.suffix.lower()
-    if suffix not in VIDEO_SUFFIXES:
-        raise DatasetError(f"unknown video type {out.suffix!r}; use one of {VIDEO_SUFFIXES}",
-                           file=str(out))
-    if scale < 1:
-        raise DatasetError(f"scale must be at least 1, got {scale}", file=str(out))
-    with Dataset(path) as ds, atomic_path(out) as tmp:
-        frames = _labelled(ds, episode, scale)
-        if suffix == ".gif":
-            _write_gif(frames, tmp, fps)
-        else:
-            _write_mp4(frames, tmp, fps)
-    return out
-
-
-def _write_gif(frames: Iterator[np.ndarray], out: Path, fps: float) -> None:
-    from PIL import Image
-
-    images = [Image.fromarray(f).quantize(colors=128, method=Image.Quantize.MEDIANCUT)
-              for f in frames]
-    images[0].save(out, format="GIF", save_all=True, append_images=images[1:],
-                   duration=round(1000 / fps), loop=0, optimize=False)
-
-
-def _write_mp4(frames: Iterator[np.ndarray], out: Path, fps: float) -> None:
-    try:
-        import imageio_ffmpeg
-    except ImportError:
-        raise DatasetError("writing .mp4 needs the imageio-ffmpeg package; write a .gif "
-                           "instead", file=str(out)) from None
-    first = next(frames)
-    h, w = first.shape[:2]
-    pad_h, pad_w = h % 2, w % 2  # H.264 in yuv420p needs even sizes
-    writer = imageio_ffmpeg.write_frames(
-        str(out), (w + pad_w, h + pad_h), fps=fps, codec="libx264", pix_fmt_in="rgb24",
-        pix_fmt_out="yuv420p", quality=7, macro_block_size=1,
-        ffmpeg_log_level="error", output_params=["-movflags", "+faststart"])
-    writer.send(None)
-    try:
-        for f in itertools.chain([first], frames):
-            if pad_h or pad_w:
-                f = np.pad(f, ((0, pad_h), (0, pad_w), (0, 0)))
-            writer.send(np.ascontiguousarray(f))
-    finally:
-        writer.close()
+    with VideoWriter(out, fps=fps, error=DatasetError) as video:
+        if scale < 1:
+            raise DatasetError(f"scale must be at least 1, got {scale}", file=str(out))
+        with Dataset(path) as ds:
+            for frame in _labelled(ds, episode, scale):
+                video.send(frame)
+    return video.path
