@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import hdf5plugin
 import numpy as np
 
 from cildrive.core.errors import DatasetError
@@ -101,8 +102,6 @@ def row_crc32(row: np.void | np.ndarray) -> int:
 # ------------------------------------------------------------------------------ compression
 def compression_options(name: str) -> dict[str, Any]:
     """h5py keyword arguments of the image compression ``name`` (see docs/dataset.md)."""
-    import hdf5plugin
-
     choices: dict[str, Any] = {
         "lz4": lambda: dict(hdf5plugin.LZ4()),
         "zstd": lambda: dict(hdf5plugin.Zstd(clevel=1)),

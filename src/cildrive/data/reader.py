@@ -25,6 +25,7 @@ from typing import Any
 import h5py
 import hdf5plugin  # noqa: F401  (registers the LZ4/Zstd/Blosc filters with HDF5)
 import numpy as np
+import yaml
 
 from cildrive.core.errors import DatasetError
 from cildrive.data.format import (
@@ -37,6 +38,8 @@ from cildrive.data.format import (
     SCHEMA_VERSION,
     row_crc32,
 )
+from cildrive.sim.scene import Scene
+from cildrive.sim.scene_io import scene_from_dict
 
 try:
     import fcntl
@@ -453,12 +456,8 @@ class Dataset:
                                file=str(self.path), key=f"scenes/table[{index}]")
         return raw.decode("utf-8")
 
-    def scene(self, index: int):  # type: ignore[no-untyped-def]  # -> Scene
+    def scene(self, index: int) -> Scene:
         """The embedded scene, re-created (and validated) from its YAML text."""
-        import yaml
-
-        from cildrive.sim.scene_io import scene_from_dict
-
         return scene_from_dict(yaml.safe_load(self.scene_yaml(index)),
                                file=f"{self.path}:scenes[{index}]")
 

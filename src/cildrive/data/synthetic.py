@@ -8,6 +8,7 @@ on them.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -99,8 +100,6 @@ def bench_writer(frames: int = 3000, image_shape: Sequence[int] = (120, 360, 3),
     every ``write_episode`` (compression included) and closing it. ``images`` (N, H, W, 3)
     uint8, e.g. rendered frames, replace the synthetic ones.
     """
-    import tempfile
-
     if images is None:
         images = synthetic_images(min(frames, 500), image_shape)
     image_shape = images.shape[1:]

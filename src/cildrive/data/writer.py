@@ -62,6 +62,7 @@ from cildrive.data.format import (
     row_crc32,
 )
 from cildrive.data.reader import Dataset, lock_file
+from cildrive.sim.scene_io import scene_to_yaml
 
 log = logging.getLogger(__name__)
 
@@ -79,8 +80,6 @@ def _scene_yaml(scene: Any) -> tuple[str, str]:
     """(name, YAML text) of a Scene, or of ``(name, text)`` already serialised."""
     if isinstance(scene, tuple):
         return scene
-    from cildrive.sim.scene_io import scene_to_yaml
-
     return scene.name, scene_to_yaml(scene)
 
 

@@ -24,7 +24,10 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
+import timm
+import timm.data
 import torch
+from safetensors.torch import load_file
 from torch import nn
 
 from cildrive.core.errors import CheckpointError, ConfigError
@@ -41,8 +44,6 @@ SPEED_SCALE_MPS = 5.0  # speeds are divided by this before entering the network
 
 def create_backbone(cfg: ModelConfig) -> nn.Module:
     """A timm backbone without its classifier, built offline (no weights downloaded)."""
-    import timm
-
     try:
         model = timm.create_model(cfg.backbone, pretrained=False, num_classes=0)
     except RuntimeError as exc:  # timm's "Unknown model"
@@ -57,8 +58,6 @@ def _load_backbone_weights(model: nn.Module, path: Path) -> None:
         raise ConfigError(f"model.pretrained_path: {path}: no such file")
     try:
         if path.suffix == ".safetensors":
-            from safetensors.torch import load_file
-
             state = load_file(str(path))
         else:
             state = torch.load(path, map_location="cpu", weights_only=True)
@@ -117,8 +116,6 @@ class BranchedPolicy(nn.Module):
         n = 1 if cfg.branching == Branching.NETWORKS else NUM_BRANCHES
         count = NUM_BRANCHES if cfg.branching == Branching.NETWORKS else 1
         self.nets = nn.ModuleList(_Network(cfg, n) for _ in range(count))
-        import timm.data
-
         data_cfg = timm.data.resolve_data_config({}, model=self.nets[0].backbone)
         mean = torch.tensor(data_cfg["mean"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
         std = torch.tensor(data_cfg["std"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0

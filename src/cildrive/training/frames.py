@@ -17,9 +17,11 @@ from typing import Any
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from cildrive.core.errors import DatasetError
 from cildrive.data.reader import open_dataset
+from cildrive.policy.preprocess import resize_images
 
 CHUNK_FRAMES = 512  # images read and resized at a time
 
@@ -47,10 +49,6 @@ class FrameTable:
 def load_frames(paths: Sequence[str | os.PathLike[str]], input_hw: tuple[int, int], *,
                 max_memory_gb: float = 16.0, progress: bool = True) -> FrameTable:
     """Load and resize every committed frame of ``paths`` (see the module docstring)."""
-    from tqdm import tqdm
-
-    from cildrive.policy.preprocess import resize_images
-
     if not paths:
         raise DatasetError("no dataset given", key="--data")
     datasets = [open_dataset(p) for p in paths]

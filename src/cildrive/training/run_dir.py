@@ -20,6 +20,11 @@ from cildrive.core.io import atomic_path, write_json, write_text_atomic
 from cildrive.policy.checkpoint import save_checkpoint
 from cildrive.training.config import TrainConfig
 
+try:
+    from torch.utils.tensorboard import SummaryWriter
+except ImportError:  # tensorboard is a dependency; tolerate its absence (no event files)
+    SummaryWriter = None
+
 log = logging.getLogger(__name__)
 
 RUN_FILES = ("last.pt", "best.pt", "metrics.csv", "data_report.json", "config.yaml")
@@ -108,9 +113,7 @@ class RunFiles:
 
     def _writer(self) -> Any:
         if self._tb is None:
-            try:
-                from torch.utils.tensorboard import SummaryWriter
-            except ImportError:  # tensorboard is a dependency; tolerate its absence
+            if SummaryWriter is None:
                 log.warning("tensorboard is not installed: no event files written")
                 self._tb = False
                 return None

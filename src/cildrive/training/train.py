@@ -30,7 +30,10 @@ from typing import Any
 
 import numpy as np
 import torch
+import torch.distributed as td
 import torch.nn.functional as F
+from torch.nn.parallel import DistributedDataParallel
+from tqdm import tqdm
 
 from cildrive.core.errors import CheckpointError, ConfigError
 from cildrive.core.purposes import PURPOSE_ORDER
@@ -41,6 +44,7 @@ from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
 from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
 from cildrive.training.frames import FrameTable, load_frames, split_episodes
+from cildrive.training.run_dir import RunFiles
 
 log = logging.getLogger(__name__)
 
@@ -208,8 +212,6 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 
     ``epochs`` overrides the config's ``optim.epochs`` (e.g. to extend a resumed run).
     """
-    from cildrive.training.run_dir import RunFiles
-
     if say is None:
         def say(text: str) -> None:
             print(text, flush=True)
@@ -311,8 +313,6 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 def _run_epoch(stepper: Stepper, frames: FrameTable, train_idx: np.ndarray,
                cfg: TrainConfig, bins: SteeringBins, device: torch.device, epoch: int,
                dist: _Distributed, per_rank: int, progress: bool) -> dict[str, Any]:
-    from tqdm import tqdm
-
     order = epoch_order(frames, train_idx, cfg, epoch)
     usable = (len(order) // dist.world) * dist.world
     mine = order[:usable][dist.rank::dist.world]  # every rank takes as many steps
@@ -379,8 +379,6 @@ class _Distributed:
         world = int(os.environ.get("WORLD_SIZE", "1"))
         if world <= 1:
             return cls(0, 1, torch.device("cpu"), False)
-        import torch.distributed as td
-
         local = int(os.environ.get("LOCAL_RANK", "0"))
         use_cuda = torch.cuda.is_available()
         if not td.is_initialized():
@@ -393,20 +391,14 @@ class _Distributed:
     def wrap(self, model: torch.nn.Module, *, find_unused: bool) -> torch.nn.Module:
         if not self.active:
             return model
-        from torch.nn.parallel import DistributedDataParallel
-
         ids = [self.device.index] if self.device.type == "cuda" else None
         return DistributedDataParallel(model, device_ids=ids,
                                        find_unused_parameters=find_unused)
 
     def barrier(self) -> None:
         if self.active:
-            import torch.distributed as td
-
             td.barrier()
 
     def stop(self) -> None:
         if self.active:
-            import torch.distributed as td
-
             td.destroy_process_group()
