@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import hdf5plugin
 import numpy as np
 
 from cildrive.core.errors import DatasetError
@@ -53,7 +54,7 @@ FRAME_FIELDS: tuple[Field, ...] = (
     Field("steer_label_wheel_deg", "float32", "deg",
           "the expert's clean steering command at the steering wheel, positive left"),
     Field("steer_label_norm", "float32", "1",
-          "steer_label_wheel_deg / 540, in -1..1 (written by the writer)"),
+          f"steer_label_wheel_deg / {STEER_NORM_WHEEL_DEG:g}, in -1..1 (written by the writer)"),
     Field("purpose", "int8", "enum", "driving purpose, index into attribute purpose_order"),
     Field("speed_mps", "float32", "m/s", "vehicle speed"),
     Field("pose_x_m", "float64", "m", "rear-axle position, x east"),
@@ -101,8 +102,6 @@ def row_crc32(row: np.void | np.ndarray) -> int:
 # ------------------------------------------------------------------------------ compression
 def compression_options(name: str) -> dict[str, Any]:
     """h5py keyword arguments of the image compression ``name`` (see docs/dataset.md)."""
-    import hdf5plugin
-
     choices: dict[str, Any] = {
         "lz4": lambda: dict(hdf5plugin.LZ4()),
         "zstd": lambda: dict(hdf5plugin.Zstd(clevel=1)),

@@ -30,17 +30,21 @@ from typing import Any
 
 import numpy as np
 import torch
+import torch.distributed as td
 import torch.nn.functional as F
+from torch.nn.parallel import DistributedDataParallel
+from tqdm import tqdm
 
 from cildrive.core.errors import CheckpointError, ConfigError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import load_checkpoint
-from cildrive.policy.device import autocast_dtype, pick_device
+from cildrive.policy.device import autocast, autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
 from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
 from cildrive.training.frames import FrameTable, load_frames, split_episodes
+from cildrive.training.run_dir import RunFiles
 
 log = logging.getLogger(__name__)
 
@@ -77,8 +81,7 @@ class Stepper:
     def loss(self, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
         """(loss, logits) of a batch; the logits only of each sample's own branch."""
         m = self.cfg.model
-        with torch.autocast(self.device.type, dtype=self.dtype or torch.float32,
-                            enabled=self.dtype is not None):
+        with autocast(self.device, self.dtype):
             out = self.model(batch["image"], batch["branch"],
                              batch["speed"] if m.speed_input else None)
         logits = out["logits"].float()
@@ -188,8 +191,7 @@ def validate(model: torch.nn.Module, frames: FrameTable, idx: np.ndarray, cfg: T
     logits_all, losses = [], []
     for s in range(0, idx.size, cfg.train.eval_batch_size):
         b = make_batch(frames, idx[s:s + cfg.train.eval_batch_size], bins, device)
-        with torch.autocast(device.type, dtype=dtype or torch.float32,
-                            enabled=dtype is not None):
+        with autocast(device, dtype):
             out = model(b["image"], b["branch"], b["speed"] if cfg.model.speed_input else None)
         logits = out["logits"].float()
         losses.append(F.cross_entropy(logits, b["label"], reduction="sum").item())
@@ -210,8 +212,6 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 
     ``epochs`` overrides the config's ``optim.epochs`` (e.g. to extend a resumed run).
     """
-    from cildrive.training.run_dir import RunFiles
-
     if say is None:
         def say(text: str) -> None:
             print(text, flush=True)
@@ -313,8 +313,6 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 def _run_epoch(stepper: Stepper, frames: FrameTable, train_idx: np.ndarray,
                cfg: TrainConfig, bins: SteeringBins, device: torch.device, epoch: int,
                dist: _Distributed, per_rank: int, progress: bool) -> dict[str, Any]:
-    from tqdm import tqdm
-
     order = epoch_order(frames, train_idx, cfg, epoch)
     usable = (len(order) // dist.world) * dist.world
     mine = order[:usable][dist.rank::dist.world]  # every rank takes as many steps
@@ -381,8 +379,6 @@ class _Distributed:
         world = int(os.environ.get("WORLD_SIZE", "1"))
         if world <= 1:
             return cls(0, 1, torch.device("cpu"), False)
-        import torch.distributed as td
-
         local = int(os.environ.get("LOCAL_RANK", "0"))
         use_cuda = torch.cuda.is_available()
         if not td.is_initialized():
@@ -395,20 +391,14 @@ class _Distributed:
     def wrap(self, model: torch.nn.Module, *, find_unused: bool) -> torch.nn.Module:
         if not self.active:
             return model
-        from torch.nn.parallel import DistributedDataParallel
-
         ids = [self.device.index] if self.device.type == "cuda" else None
         return DistributedDataParallel(model, device_ids=ids,
                                        find_unused_parameters=find_unused)
 
     def barrier(self) -> None:
         if self.active:
-            import torch.distributed as td
-
             td.barrier()
 
     def stop(self) -> None:
         if self.active:
-            import torch.distributed as td
-
             td.destroy_process_group()
