@@ -129,8 +129,8 @@ class FakePredictor:
 def test_a_learned_policy_is_evaluated_with_its_camera_and_reported(tmp_path) -> None:  # type: ignore[no-untyped-def]
     from matplotlib.image import imread
 
-    from cildrive.policy.runtime import RuntimeConfig
     from cildrive.pipelines.evaluate import evaluate
+    from cildrive.policy.runtime import RuntimeConfig
     from cildrive.sim.scene_io import dump_scene
     from cildrive.sim.testing import corridor
 

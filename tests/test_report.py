@@ -13,12 +13,10 @@ from matplotlib.colors import to_rgb
 
 from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.purposes import DrivingPurpose
-from cildrive.rollout.evaluate import metrics
+from cildrive.rollout.evaluate import FIGURE_NAME, metrics
 from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.testing import junction
-from cildrive.rollout.evaluate import FIGURE_NAME
 from cildrive.viz.report import (
-
     PURPOSE_COLOUR,
     SummaryRow,
     evaluation_markdown,

@@ -11,7 +11,7 @@ from gymnasium.utils.env_checker import check_env
 
 import cildrive  # noqa: F401  (registers the envs)
 from cildrive.core.errors import ConfigError
-from cildrive.pipelines.bench import tracking_actions
+from cildrive.sim.controllers import tracking_actions
 from cildrive.sim.env import CILDriveEnv
 from cildrive.sim.generator import generate_scene
 from cildrive.sim.scene_io import dump_scene

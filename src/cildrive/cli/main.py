@@ -121,9 +121,13 @@ def cmd_scene_camera(args: argparse.Namespace) -> int:
 # ------------------------------------------------------------------------------ data
 def cmd_data_inspect(args: argparse.Namespace) -> int:
     from cildrive.data.inspect import format_summary, inspect_dataset
+    from cildrive.viz.draw import save_montage
 
     montage = out_path(args.montage, args.force) if args.montage else None
-    summary = inspect_dataset(args.dataset, montage, montage_frames=args.frames, seed=args.seed)
+    summary = inspect_dataset(args.dataset)
+    if montage is not None and summary["frames"]:
+        summary["montage"] = str(save_montage(args.dataset, montage, frames=args.frames,
+                                              seed=args.seed))
     print(json.dumps(summary) if args.json else format_summary(summary))
     return 0
 

@@ -96,7 +96,9 @@ SCENE_DTYPE = np.dtype([
 def row_crc32(row: np.void | np.ndarray) -> int:
     """The checksum an episode row carries over its other fields."""
     raw = np.asarray(row, EPISODE_DTYPE).tobytes()
-    return zlib.crc32(raw[: EPISODE_DTYPE.fields["row_crc32"][1]]) & 0xFFFFFFFF
+    fields = EPISODE_DTYPE.fields
+    assert fields is not None  # a structured dtype
+    return zlib.crc32(raw[: fields["row_crc32"][1]]) & 0xFFFFFFFF
 
 
 # ------------------------------------------------------------------------------ compression

@@ -18,7 +18,6 @@ camera frame, the network in eval mode, decoding).
 
 from __future__ import annotations
 
-import math
 import os
 import platform
 import statistics
@@ -43,29 +42,6 @@ from cildrive.sim.env import make_config
 from cildrive.sim.vector_env import CILDriveVectorEnv
 from cildrive.training.config import load_config
 from cildrive.training.train import Stepper
-
-LOOKAHEAD_M = 5.0
-
-
-def tracking_actions(env: CILDriveVectorEnv) -> np.ndarray:
-    """Pure-pursuit steering towards a point ``LOOKAHEAD_M`` ahead on each route (a
-    minimal controller for simulator tests; the benchmark drives with the expert)."""
-    b = env.batch
-    poses = b.vehicles.poses()
-    wheelbase = b.config.vehicle.wheelbase_m
-    out = np.zeros((env.num_envs, 2))
-    out[:, 1] = b.config.cruise_speed_mps
-    for i, route in enumerate(b.routes):
-        if route is None:
-            continue
-        k = min(int(np.searchsorted(route.arc_m, b.progress_m[i] + LOOKAHEAD_M)),
-                len(route.points) - 1)
-        dx, dy = route.points[k] - poses[i, :2]
-        alpha = math.atan2(dy, dx) - poses[i, 2]
-        ld = max(math.hypot(dx, dy), 1e-3)
-        delta = math.atan2(2.0 * wheelbase * math.sin(alpha), ld)
-        out[i, 0] = delta * b.config.vehicle.steering_ratio / b.config.vehicle.max_steer_wheel_rad
-    return out
 
 
 def bench_sim(

@@ -34,8 +34,8 @@ from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
 from cildrive.sim.scene_io import load_scene
 from cildrive.viz.overlay import OverlayFrames
+from cildrive.viz.video import VIDEO_SUFFIXES, VideoWriter
 
-VIDEO_SUFFIXES = (".mp4", ".gif")
 FPS = 10.0  # one frame per control step: real time
 HOLD_S = 1.0  # the last frame stays this long
 
@@ -53,51 +53,6 @@ class _Watched:
 
     def act(self, obs: dict[str, np.ndarray], batch: Any) -> np.ndarray:
         return self.inner.act(obs, batch)
-
-
-class _Sink:
-    """Frames to .mp4 (streamed to ffmpeg) or .gif (kept, quantised, until closed)."""
-
-    def __init__(self, path: Path, fps: float):
-        self.path, self.fps = path, fps
-        self.gif = path.suffix.lower() == ".gif"
-        self.images: list[Any] = []
-        self.writer: Any = None
-        self.pad = (0, 0)
-
-    def send(self, frame: np.ndarray) -> None:
-        if self.gif:
-            from PIL import Image
-
-            self.images.append(Image.fromarray(frame).quantize(
-                colors=128, method=Image.Quantize.MEDIANCUT))
-            return
-        if self.writer is None:
-            self._open(frame.shape[0], frame.shape[1])
-        if any(self.pad):
-            frame = np.pad(frame, ((0, self.pad[0]), (0, self.pad[1]), (0, 0)))
-        self.writer.send(np.ascontiguousarray(frame))
-
-    def _open(self, h: int, w: int) -> None:
-        try:
-            import imageio_ffmpeg
-        except ImportError:
-            raise CildriveError(f"{self.path}: writing .mp4 needs the imageio-ffmpeg "
-                                f"package; write a .gif instead") from None
-        self.pad = (h % 2, w % 2)  # H.264 in yuv420p needs even sizes
-        self.writer = imageio_ffmpeg.write_frames(
-            str(self.path), (w + self.pad[1], h + self.pad[0]), fps=self.fps, codec="libx264",
-            pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=7, macro_block_size=1,
-            ffmpeg_log_level="error", output_params=["-movflags", "+faststart"])
-        self.writer.send(None)
-
-    def close(self) -> None:
-        if self.gif and self.images:
-            self.images[0].save(self.path, format="GIF", save_all=True,
-                                append_images=self.images[1:], duration=round(1000 / self.fps),
-                                loop=0, optimize=False)
-        elif self.writer is not None:
-            self.writer.close()
 
 
 def describe(result: EpisodeResult) -> str:
@@ -153,8 +108,7 @@ def drive(scene: str, out: str | os.PathLike[str], *, driver: str | None = None,
         made["watched"] = _Watched(made["driver"])
         return made["watched"]
 
-    tmp = out.with_name(f".{out.stem}.{os.getpid()}.tmp{suffix}")
-    sink = _Sink(tmp, fps)
+    sink = VideoWriter(out, fps=fps)
     frames: list[OverlayFrames] = []
 
     def on_step(run_id: int, step: dict[str, Any]) -> None:
@@ -165,16 +119,13 @@ def drive(scene: str, out: str | os.PathLike[str], *, driver: str | None = None,
                                         sink))
         frames[0](run_id, step)
 
-    try:
+    with sink:  # the file appears only when complete; a failure leaves ``out`` as it was
         (result,) = run_episodes(scene_obj, make, runs=run + 1, run_ids=[run], seed=seed,
                                  sim_config=sim_config, batch_size=1, on_step=on_step,
                                  progress=False)
         last = frames[0].last if frames else None
-        for _ in range(round(HOLD_S * fps) if last is not None else 0):
-            sink.send(last)  # type: ignore[arg-type]
-        sink.close()
-        tmp.replace(out)
-    finally:
-        tmp.unlink(missing_ok=True)
+        if last is not None:
+            for _ in range(round(HOLD_S * fps)):
+                sink.send(last)
     return {"path": str(out), "frames": frames[0].frames if frames else 0,
             "description": describe(result), "run": result.summary()}

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Any, cast
 
 import timm
 import timm.data
@@ -56,6 +57,7 @@ def create_backbone(cfg: ModelConfig) -> nn.Module:
 def _load_backbone_weights(model: nn.Module, path: Path) -> None:
     if not path.is_file():
         raise ConfigError(f"model.pretrained_path: {path}: no such file")
+    state: Any
     try:
         if path.suffix == ".safetensors":
             state = load_file(str(path))
@@ -93,6 +95,10 @@ class Head(nn.Module):
 class _Network(nn.Module):
     """One backbone with its heads (four in ``heads`` mode, one in ``networks`` mode)."""
 
+    backbone: nn.Module
+    heads: nn.ModuleList
+    speed_head: nn.Module | None
+
     def __init__(self, cfg: ModelConfig, heads: int):
         super().__init__()
         self.backbone = create_backbone(cfg)
@@ -110,17 +116,27 @@ class _Network(nn.Module):
 class BranchedPolicy(nn.Module):
     """Image (uint8-valued, B x 3 x H x W) and branch index -> steering-class logits."""
 
+    mean: torch.Tensor
+    std: torch.Tensor
+
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.cfg = cfg
         n = 1 if cfg.branching == Branching.NETWORKS else NUM_BRANCHES
         count = NUM_BRANCHES if cfg.branching == Branching.NETWORKS else 1
         self.nets = nn.ModuleList(_Network(cfg, n) for _ in range(count))
-        data_cfg = timm.data.resolve_data_config({}, model=self.nets[0].backbone)
+        data_cfg = timm.data.resolve_data_config({}, model=self.network(0).backbone)
         mean = torch.tensor(data_cfg["mean"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
         std = torch.tensor(data_cfg["std"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
         self.register_buffer("mean", mean, persistent=False)
         self.register_buffer("std", std, persistent=False)
+
+    def network(self, index: int) -> _Network:
+        """Backbone-and-heads number ``index`` (only 0 in ``heads`` mode)."""
+        return cast(_Network, self.nets[index])
+
+    def networks(self) -> list[_Network]:
+        return [cast(_Network, net) for net in self.nets]
 
     def normalize(self, image: torch.Tensor) -> torch.Tensor:
         return (image.float() - self.mean) / self.std
@@ -133,7 +149,7 @@ class BranchedPolicy(nn.Module):
         """
         x = self.normalize(image)
         if self.cfg.branching == Branching.HEADS:
-            net = self.nets[0]
+            net = self.network(0)
             feats = net.backbone(x)
             out = torch.stack([h(feats, speed) for h in net.heads], dim=1)  # (B, 4, n)
             logits = out.gather(1, branch.view(-1, 1, 1).expand(-1, 1, out.shape[-1]))[:, 0]
@@ -148,7 +164,7 @@ class BranchedPolicy(nn.Module):
         # Each network sees only its own samples: four backbones cost no more than one.
         logits = x.new_zeros((x.shape[0], self.cfg.num_classes))
         pred_speed = x.new_zeros((x.shape[0],)) if self.cfg.speed_head else None
-        for b, net in enumerate(self.nets):
+        for b, net in enumerate(self.networks()):
             idx = torch.nonzero(branch == b, as_tuple=True)[0]
             if idx.numel() == 0:
                 continue
@@ -168,12 +184,13 @@ class BranchedPolicy(nn.Module):
         """Logits of every branch (B, 4, n): for export, where shapes must not depend on data."""
         x = self.normalize(image)
         if self.cfg.branching == Branching.HEADS:
-            feats = self.nets[0].backbone(x)
-            return torch.stack([h(feats, speed) for h in self.nets[0].heads], dim=1)
-        return torch.stack([net.heads[0](net.backbone(x), speed) for net in self.nets], dim=1)
+            feats = self.network(0).backbone(x)
+            return torch.stack([h(feats, speed) for h in self.network(0).heads], dim=1)
+        return torch.stack([net.heads[0](net.backbone(x), speed) for net in self.networks()],
+                           dim=1)
 
     def branch_parameters(self, branch: int) -> list[nn.Parameter]:
         """The parameters that belong to branch ``branch`` alone (its head, its network)."""
         if self.cfg.branching == Branching.HEADS:
-            return list(self.nets[0].heads[branch].parameters())
+            return list(self.network(0).heads[branch].parameters())
         return list(self.nets[branch].parameters())

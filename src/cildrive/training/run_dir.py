@@ -14,16 +14,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
+from torch.utils.tensorboard import SummaryWriter  # tensorboard is a dependency
 
 from cildrive.core.errors import ConfigError
 from cildrive.core.io import atomic_path, write_json, write_text_atomic
 from cildrive.policy.checkpoint import save_checkpoint
 from cildrive.training.config import TrainConfig
-
-try:
-    from torch.utils.tensorboard import SummaryWriter
-except ImportError:  # tensorboard is a dependency; tolerate its absence (no event files)
-    SummaryWriter = None
 
 log = logging.getLogger(__name__)
 
@@ -113,10 +109,6 @@ class RunFiles:
 
     def _writer(self) -> Any:
         if self._tb is None:
-            if SummaryWriter is None:
-                log.warning("tensorboard is not installed: no event files written")
-                self._tb = False
-                return None
             self._tb = SummaryWriter(str(self.out / "tensorboard"))
         return self._tb or None
 

@@ -26,10 +26,10 @@ from PIL import Image, ImageDraw
 
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.core.units import FULL_LOCK_WHEEL_DEG
-from cildrive.data.inspect import PURPOSE_COLOURS, steering_bar
-from cildrive.data.inspect import _font as font
 from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.scene import Scene
+from cildrive.viz.draw import PURPOSE_COLOURS, steering_bar
+from cildrive.viz.draw import load_font as font
 from cildrive.viz.mapplot import plot_scene
 
 ROUTE_RGB, PATH_RGB, CAR_RGB = (0, 220, 255), (255, 30, 30), (255, 230, 0)
