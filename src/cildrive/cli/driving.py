@@ -7,7 +7,6 @@ modules small; the heavy modules are still imported inside the commands.
 from __future__ import annotations
 
 import argparse
-import json
 from typing import Any
 
 from cildrive.cli.common import (
@@ -17,6 +16,7 @@ from cildrive.cli.common import (
     print_config,
 )
 from cildrive.core.errors import CildriveError
+from cildrive.core.io import dumps_json
 
 EVAL_DRIVERS = ("expert",)  # by name; the learned policy comes with --checkpoint
 
@@ -82,8 +82,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     files = [path.parent / report["files"][k] for k in ("markdown", "figure")]
     if args.json:
         skip = ("per_run", "config", "scene_definition")
-        print(json.dumps({**{k: v for k, v in report.items() if k not in skip},
-                          "report": str(path), "written": [str(f) for f in files]}))
+        print(dumps_json({**{k: v for k, v in report.items() if k not in skip},
+                          "report": str(path), "written": [str(f) for f in files]},
+                         indent=None))
     else:
         print(format_summary(report))
         for f in (path, *files):

@@ -8,7 +8,6 @@ and exit with status 2; nothing is left half-written.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,6 +24,7 @@ from cildrive.cli.common import (
 from cildrive.cli.driving import add_commands as add_eval_commands
 from cildrive.cli.training import add_commands as add_train_commands
 from cildrive.core.errors import CildriveError
+from cildrive.core.io import dumps_json
 from cildrive.core.provenance import VERSION as __version__
 
 
@@ -50,7 +50,7 @@ def cmd_scene_validate(args: argparse.Namespace) -> int:
             "road_width_m": [min(widths), max(widths)],
             "drivable_area_m2": round(float(s.drivable.area), 1),
         }
-        print(json.dumps(summary) if args.json else
+        print(dumps_json(summary, indent=None) if args.json else
               f"{src}: ok ({summary['roads']} roads, {summary['intersections']} intersections, "
               f"{summary['obstacles']} obstacles, {summary['starts']} starts)")
     return 0
@@ -80,7 +80,7 @@ def cmd_scene_export(args: argparse.Namespace) -> int:
 def cmd_scene_schema(args: argparse.Namespace) -> int:
     from cildrive.sim.scene_io import scene_schema
 
-    print(json.dumps(scene_schema(), indent=2))
+    print(dumps_json(scene_schema()).rstrip())
     return 0
 
 
@@ -128,7 +128,7 @@ def cmd_data_inspect(args: argparse.Namespace) -> int:
     if montage is not None and summary["frames"]:
         summary["montage"] = str(save_montage(args.dataset, montage, frames=args.frames,
                                               seed=args.seed))
-    print(json.dumps(summary) if args.json else format_summary(summary))
+    print(dumps_json(summary, indent=None) if args.json else format_summary(summary))
     return 0
 
 
@@ -148,7 +148,7 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     result = bench_sim(scene=args.scene, envs=args.envs, steps=args.steps,
                        repeats=args.repeats, width=args.width, height=args.height)
     if args.json:
-        print(json.dumps(result))
+        print(dumps_json(result, indent=None))
     else:
         print(f"{result['fps']:.0f} frames/s  ({args.envs} envs, {args.width}x{args.height}, "
               f"median of {args.repeats} runs of {args.steps} steps; "
@@ -164,7 +164,7 @@ def cmd_bench_collect(args: argparse.Namespace) -> int:
                            workers=args.workers, batch_size=args.batch_size,
                            route_length_m=args.route_length)
     if args.json:
-        print(json.dumps(result))
+        print(dumps_json(result, indent=None))
     else:
         print(f"{result['frames_per_s']:.0f} frames/s recorded, "
               f"{result['bytes_per_frame']:.0f} bytes/frame "

@@ -6,9 +6,10 @@ Kept apart from :mod:`cildrive.cli.main` so that torch is imported only by these
 from __future__ import annotations
 
 import argparse
-import json
 import os
 from typing import Any
+
+from cildrive.core.io import dumps_json
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -33,7 +34,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     from cildrive.policy.export import export_onnx
 
     info = export_onnx(args.checkpoint, args.onnx, force=args.force, check=not args.no_check)
-    print(json.dumps(info, indent=2) if args.json else
+    print(dumps_json(info).rstrip() if args.json else
           f"wrote {info['path']} (opset {info['opset']}); onnxruntime vs PyTorch: max "
           f"|prob diff| {info['max_abs_prob_diff']:.2e}, argmax agreement "
           f"{100 * info['argmax_agreement']:.1f} %" if info.get("checked") else
@@ -48,7 +49,7 @@ def cmd_bench_train(args: argparse.Namespace) -> int:
                                          steps=args.steps, repeats=args.repeats,
                                          warmup=args.warmup)
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(dumps_json(result).rstrip())
     else:
         print(f"{result['config']} ({result['backbone']}, {result['input']}, "
               f"{result['precision']}): {result['train_images_per_s']:.1f} training images/s "

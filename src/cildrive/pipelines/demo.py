@@ -21,7 +21,6 @@ at toy sizes (a minute or two); its numbers mean nothing.
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -30,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from cildrive.core.errors import CildriveError
+from cildrive.core.io import write_json
 from cildrive.pipelines.evaluate import evaluate
 from cildrive.rollout.collect import CollectRequest, collect
 from cildrive.sim.generator import generate_scene
@@ -167,7 +167,7 @@ def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: b
               "train_history": history, "evaluations": evals,
               "total_s": sum(times.values()), "written": written}
     record_path = out / "demo.json"
-    record_path.write_text(json.dumps(record, indent=1, default=str) + "\n", encoding="utf-8")
+    write_json(record_path, record, indent=1)
     written.append(str(record_path))
     say("wrote:\n  " + "\n  ".join(written))
     return record

@@ -147,7 +147,7 @@ def test_docs_training_lists_every_key_with_its_default_and_shipped_values() -> 
 
     import yaml
 
-    text = (Path(__file__).resolve().parents[1] / "docs" / "training.md").read_text(
+    text = (Path(__file__).resolve().parents[2] / "docs" / "training.md").read_text(
         encoding="utf-8")
     columns = {"default": TrainConfig().to_dict(), "paper": load_config("paper").to_dict(),
                "cpu": load_config("cpu").to_dict()}
