@@ -170,3 +170,21 @@ def test_the_checks_catch_violations() -> None:
     assert _upward("cildrive.viz.fake", _targets(_imports(SRC, "x", across), "x", known)) == []
     assert _function_imports(SRC, "cildrive.sim.fake", lazy) == ["line 2: cildrive.core",
                                                                  "line 2: cildrive.core.errors"]
+
+
+def _reachable(start: str) -> set[str]:
+    seen: set[str] = set()
+    todo = [start]
+    while todo:
+        for target in GRAPH.get(todo.pop(), ()):
+            if target not in seen:
+                seen.add(target)
+                todo.append(target)
+    return seen
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if _layer(m) == "policy"))
+def test_the_policy_never_reaches_the_simulator(module: str) -> None:
+    """Not even through another layer: a learned policy sees what a real car's would."""
+    sim = sorted(m for m in _reachable(module) if _layer(m) == "sim")
+    assert not sim, f"{module} reaches {sim}"
