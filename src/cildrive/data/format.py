@@ -93,10 +93,21 @@ SCENE_DTYPE = np.dtype([
 ])
 
 
+def _field_offset(dtype: np.dtype, name: str) -> int:
+    """[bytes] where field ``name`` of a structured dtype starts."""
+    fields = dtype.fields
+    if fields is None or name not in fields:
+        raise TypeError(f"{dtype} has no field {name!r}")
+    return int(fields[name][1])
+
+
+_CRC_OFFSET = _field_offset(EPISODE_DTYPE, "row_crc32")  # the checksum covers what precedes
+
+
 def row_crc32(row: np.void | np.ndarray) -> int:
     """The checksum an episode row carries over its other fields."""
     raw = np.asarray(row, EPISODE_DTYPE).tobytes()
-    return zlib.crc32(raw[: EPISODE_DTYPE.fields["row_crc32"][1]]) & 0xFFFFFFFF
+    return zlib.crc32(raw[:_CRC_OFFSET]) & 0xFFFFFFFF
 
 
 # ------------------------------------------------------------------------------ compression

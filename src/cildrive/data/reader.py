@@ -394,8 +394,8 @@ class Dataset:
         if isinstance(indices, slice):
             start, stop, step = indices.indices(self.num_frames)
             return self._read("image", slice(start, stop, step))
-        if np.isscalar(indices):
-            return self._read("image", self._global(int(indices)))  # type: ignore[arg-type]
+        if isinstance(indices, int | np.integer):
+            return self._read("image", self._global(int(indices)))
         idx = np.asarray([self._global(int(i)) for i in np.asarray(indices).ravel()], np.int64)
         if len(idx) == 0:
             return np.zeros((0, *self.image_shape), np.uint8)

@@ -67,7 +67,9 @@ def load_checkpoint(path: str | os.PathLike[str],
                               key="format")
     version = ck.get("format_version")
     if version != FORMAT_VERSION:
-        made = ck.get("code_version") if isinstance(ck.get("code_version"), dict) else {}
+        made = ck.get("code_version")
+        if not isinstance(made, dict):
+            made = {}
         made_by = made.get("version", made.get("cildrive", "?"))
         raise CheckpointError(f"checkpoint format version {version} (written by cildrive "
                               f"{made_by}); this cildrive reads version {FORMAT_VERSION}",

@@ -67,6 +67,8 @@ _TEXT_KEYS = ("cildrive.format", "cildrive.version", "config.name", "decode")  #
 class OnnxPolicy(nn.Module):
     """Image, purpose (and speed) -> the steering-class probabilities of the purpose's branch."""
 
+    branch_of_purpose: torch.Tensor  # (4,) int64 buffer: the branch of each purpose value
+
     def __init__(self, model: BranchedPolicy, branch_of_purpose: torch.Tensor):
         super().__init__()
         self.model = model

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Any, cast
 
 import timm
 import timm.data
@@ -56,6 +57,7 @@ def create_backbone(cfg: ModelConfig) -> nn.Module:
 def _load_backbone_weights(model: nn.Module, path: Path) -> None:
     if not path.is_file():
         raise ConfigError(f"model.pretrained_path: {path}: no such file")
+    state: Any  # a file's contents: checked below
     try:
         if path.suffix == ".safetensors":
             state = load_file(str(path))
@@ -65,6 +67,8 @@ def _load_backbone_weights(model: nn.Module, path: Path) -> None:
         raise CheckpointError(f"cannot read backbone weights: {exc}", file=str(path)) from None
     if isinstance(state, dict) and "state_dict" in state:
         state = state["state_dict"]
+    if not isinstance(state, dict):
+        raise CheckpointError("not a state dict of tensors", file=str(path))
     own = model.state_dict()
     usable = {k: v for k, v in state.items() if k in own and own[k].shape == v.shape}
     if not usable:
@@ -76,6 +80,8 @@ def _load_backbone_weights(model: nn.Module, path: Path) -> None:
 
 class Head(nn.Module):
     """Dropout, then a linear layer to the steering classes (logits)."""
+
+    speed: nn.Module | None
 
     def __init__(self, features: int, num_classes: int, dropout: float, speed_input: bool):
         super().__init__()
@@ -92,6 +98,10 @@ class Head(nn.Module):
 
 class _Network(nn.Module):
     """One backbone with its heads (four in ``heads`` mode, one in ``networks`` mode)."""
+
+    backbone: nn.Module
+    heads: nn.ModuleList
+    speed_head: nn.Module | None
 
     def __init__(self, cfg: ModelConfig, heads: int):
         super().__init__()
@@ -110,17 +120,25 @@ class _Network(nn.Module):
 class BranchedPolicy(nn.Module):
     """Image (uint8-valued, B x 3 x H x W) and branch index -> steering-class logits."""
 
+    mean: torch.Tensor  # (1, 3, 1, 1) buffers: the backbone's normalisation, 0..255 scale
+    std: torch.Tensor
+
     def __init__(self, cfg: ModelConfig):
         super().__init__()
         self.cfg = cfg
         n = 1 if cfg.branching == Branching.NETWORKS else NUM_BRANCHES
         count = NUM_BRANCHES if cfg.branching == Branching.NETWORKS else 1
         self.nets = nn.ModuleList(_Network(cfg, n) for _ in range(count))
-        data_cfg = timm.data.resolve_data_config({}, model=self.nets[0].backbone)
+        data_cfg = timm.data.resolve_data_config({}, model=self.networks[0].backbone)
         mean = torch.tensor(data_cfg["mean"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
         std = torch.tensor(data_cfg["std"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
         self.register_buffer("mean", mean, persistent=False)
         self.register_buffer("std", std, persistent=False)
+
+    @property
+    def networks(self) -> list[_Network]:
+        """The backbone-and-heads networks: one in ``heads`` mode, one per branch otherwise."""
+        return cast("list[_Network]", list(self.nets))  # nn.ModuleList items are untyped
 
     def normalize(self, image: torch.Tensor) -> torch.Tensor:
         return (image.float() - self.mean) / self.std
@@ -133,7 +151,7 @@ class BranchedPolicy(nn.Module):
         """
         x = self.normalize(image)
         if self.cfg.branching == Branching.HEADS:
-            net = self.nets[0]
+            net = self.networks[0]
             feats = net.backbone(x)
             out = torch.stack([h(feats, speed) for h in net.heads], dim=1)  # (B, 4, n)
             logits = out.gather(1, branch.view(-1, 1, 1).expand(-1, 1, out.shape[-1]))[:, 0]
@@ -148,7 +166,7 @@ class BranchedPolicy(nn.Module):
         # Each network sees only its own samples: four backbones cost no more than one.
         logits = x.new_zeros((x.shape[0], self.cfg.num_classes))
         pred_speed = x.new_zeros((x.shape[0],)) if self.cfg.speed_head else None
-        for b, net in enumerate(self.nets):
+        for b, net in enumerate(self.networks):
             idx = torch.nonzero(branch == b, as_tuple=True)[0]
             if idx.numel() == 0:
                 continue
@@ -168,12 +186,14 @@ class BranchedPolicy(nn.Module):
         """Logits of every branch (B, 4, n): for export, where shapes must not depend on data."""
         x = self.normalize(image)
         if self.cfg.branching == Branching.HEADS:
-            feats = self.nets[0].backbone(x)
-            return torch.stack([h(feats, speed) for h in self.nets[0].heads], dim=1)
-        return torch.stack([net.heads[0](net.backbone(x), speed) for net in self.nets], dim=1)
+            net = self.networks[0]
+            feats = net.backbone(x)
+            return torch.stack([h(feats, speed) for h in net.heads], dim=1)
+        return torch.stack([net.heads[0](net.backbone(x), speed) for net in self.networks],
+                           dim=1)
 
     def branch_parameters(self, branch: int) -> list[nn.Parameter]:
         """The parameters that belong to branch ``branch`` alone (its head, its network)."""
         if self.cfg.branching == Branching.HEADS:
-            return list(self.nets[0].heads[branch].parameters())
+            return list(self.networks[0].heads[branch].parameters())
         return list(self.nets[branch].parameters())

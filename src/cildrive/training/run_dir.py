@@ -22,8 +22,10 @@ from cildrive.training.config import TrainConfig
 
 try:
     from torch.utils.tensorboard import SummaryWriter
+
+    HAVE_TENSORBOARD = True
 except ImportError:  # tensorboard is a dependency; tolerate its absence (no event files)
-    SummaryWriter = None
+    HAVE_TENSORBOARD = False
 
 log = logging.getLogger(__name__)
 
@@ -113,7 +115,7 @@ class RunFiles:
 
     def _writer(self) -> Any:
         if self._tb is None:
-            if SummaryWriter is None:
+            if not HAVE_TENSORBOARD:
                 log.warning("tensorboard is not installed: no event files written")
                 self._tb = False
                 return None
