@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from cildrive.core.errors import CildriveError
+from cildrive.core.outcomes import Outcome
 from cildrive.policy.predictor import Predictor
 from cildrive.policy.runtime import RuntimeConfig
 from cildrive.rollout.drivers import (
@@ -58,7 +59,7 @@ class _Watched:
 def describe(result: EpisodeResult) -> str:
     """One line on how a run went."""
     head = f"run {result.run_id} from {result.start}: {result.outcome}"
-    if result.outcome == "crash" and result.crash:
+    if result.outcome == Outcome.CRASH.label and result.crash:
         c = result.crash
         what = (f"into {c['obstacle_id']} ({c['obstacle_kind']})" if c.get("obstacle_id")
                 else "off the drivable area")

@@ -37,6 +37,7 @@ import numpy as np
 
 from cildrive.core.errors import CildriveError
 from cildrive.core.io import to_jsonable
+from cildrive.core.outcomes import Outcome
 from cildrive.core.provenance import code_version
 from cildrive.navigation.purpose import PurposeConfig
 from cildrive.policy.predictor import Predictor
@@ -79,7 +80,7 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     """The summary numbers of a set of runs (see the module docstring)."""
     n = len(results)
     outcomes = Counter(r.outcome for r in results)
-    crashes = [r.crash or {} for r in results if r.outcome == "crash"]
+    crashes = [r.crash or {} for r in results if r.outcome == Outcome.CRASH.label]
     distance_km = sum(r.distance_m for r in results) / 1000.0
     clearances = [r.min_clearance_m for r in results if r.min_clearance_m is not None]
 
@@ -91,12 +92,12 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
 
     return {
         "runs": n,
-        "successes": outcomes["success"],
-        "crashes": outcomes["crash"],
-        "timeouts": outcomes["timeout"],
-        "success_rate": rate(outcomes["success"]),
-        "crash_rate": rate(outcomes["crash"]),
-        "timeout_rate": rate(outcomes["timeout"]),
+        "successes": outcomes[Outcome.SUCCESS.label],
+        "crashes": outcomes[Outcome.CRASH.label],
+        "timeouts": outcomes[Outcome.TIMEOUT.label],
+        "success_rate": rate(outcomes[Outcome.SUCCESS.label]),
+        "crash_rate": rate(outcomes[Outcome.CRASH.label]),
+        "timeout_rate": rate(outcomes[Outcome.TIMEOUT.label]),
         "crashes_by_kind": dict(Counter(str(c.get("kind")) for c in crashes)),
         "crashes_by_obstacle_kind": dict(Counter(str(c["obstacle_kind"]) for c in crashes
                                                  if c.get("obstacle_kind"))),
@@ -242,7 +243,7 @@ def format_summary(report: dict[str, Any]) -> str:
     if report.get("steering_smoothness") is not None:
         lines[1] += f", steering {report['steering_smoothness']:.1f} deg/s"
     for r in report["per_run"]:
-        if r["outcome"] == "crash":
+        if r["outcome"] == Outcome.CRASH.label:
             c = r["crash"] or {}
             what = c.get("obstacle_id") or c.get("kind")
             lines.append(f"  run {r['run_id']} ({r['start']}): crash into {what} at "

@@ -83,7 +83,7 @@ class EpisodeResult:
     seed: int  # the root seed; the run's generators come from SeedSequence(seed).spawn(runs)
     scene: str
     start: str  # the scene's start id
-    outcome: str  # "success", "crash" or "timeout"
+    outcome: str  # an ended Outcome's label: "success", "crash" or "timeout"
     crash: dict[str, Any] | None  # kind, obstacle_id, obstacle_kind, x, y, time_s
     route_length_m: float
     route_completion: float  # progress / route length, in [0, 1]; 1 for a success
@@ -244,7 +244,7 @@ class _Loop:
                 obs, ended = self._step(obs)
                 for i in np.flatnonzero(ended):
                     res = self._finish(int(i))
-                    crashes += res.outcome == "crash"
+                    crashes += res.outcome == Outcome.CRASH.label
                     bar.update(1)
                     bar.set_postfix(crashes=crashes)
                 if ended.any() and self.next_run < len(self.order):
@@ -349,7 +349,7 @@ class _Loop:
             crash=dict(info["crash"]) if info["crash"] is not None else None,
             route_length_m=float(info["route_length_m"]),
             # A success ends within the env's end tolerance (1 m) of the route's end.
-            route_completion=(1.0 if info["outcome"] == "success"
+            route_completion=(1.0 if info["outcome"] == Outcome.SUCCESS.label
                               else float(info["route_completion"])),
             distance_m=float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))),
             duration_s=float(info["time_s"]), steps=len(run.poses),

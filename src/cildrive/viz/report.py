@@ -31,6 +31,7 @@ from matplotlib.lines import Line2D
 
 from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.io import atomic_path, write_text_atomic
+from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.rollout.evaluate import FIGURE_NAME
 from cildrive.rollout.harness import EpisodeResult
@@ -62,7 +63,7 @@ def plot_trajectories(scene: Scene, results: Sequence[EpisodeResult], *,
         ax.plot(xy[:, 0], xy[:, 1], color=TRAJECTORY_COLOUR, lw=0.8, alpha=0.8, zorder=6,
                 gid="trajectory", solid_capstyle="round")
         _draw_purposes(ax, r.trajectory, np.asarray(r.purposes))
-        if r.outcome == "crash" and r.crash and r.crash.get("x") is not None:
+        if r.outcome == Outcome.CRASH.label and r.crash and r.crash.get("x") is not None:
             crashes.append((float(r.crash["x"]), float(r.crash["y"])))
     if crashes:
         cx, cy = np.array(crashes).T
@@ -162,7 +163,7 @@ def evaluation_markdown(report: Mapping[str, Any], *, figure: str | None = FIGUR
     if figure:
         lines += ["", f"![trajectories: red, purposes: green, zones: blue, crashes: x]"
                       f"({figure})"]
-    crashed = [r for r in report["per_run"] if r["outcome"] == "crash"]
+    crashed = [r for r in report["per_run"] if r["outcome"] == Outcome.CRASH.label]
     if crashed:
         lines += ["", "## Crashes", "", "| run | start | into | kind | x [m] | y [m] | "
                   "after [s] | distance [m] |", "|---|---|---|---|---|---|---|---|"]
