@@ -86,7 +86,7 @@ def synthetic_episode(run_id: int, length: int, image_shape: Sequence[int] = (12
         "time_s": t / FRAME_RATE_HZ,
     }
     return EpisodeData(run_id=run_id, scene_index=scene_index,
-                       outcome=ENDED[run_id % 3],
+                       outcome=ENDED[run_id % 3].label,
                        route_length_m=50.0 + run_id, noise=run_id % 2 == 1,
                        seed_entropy=seed, spawn_key=(run_id,), frames=frames)
 
