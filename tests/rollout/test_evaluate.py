@@ -63,7 +63,9 @@ def test_cli_evaluate_writes_a_report_and_refuses_to_overwrite(tmp_path, capsys)
         assert key in report, key
     assert report["runs"] == 3 and len(report["per_run"]) == 3
     assert report["scene"] == "narrow_track" and report["driver"] == "expert"
-    assert report["successes"] + report["crashes"] + report["timeouts"] == 3
+    # the expert drives 35 m of the narrow track without fault, every time
+    assert (report["successes"], report["crashes"], report["timeouts"]) == (3, 0, 0)
+    assert [r["outcome"] for r in report["per_run"]] == ["success"] * 3
     assert report["config"]["sim"]["route_length_m"] == 35.0
     assert report["config"]["sim"]["render"] is False  # the expert needs no camera
     assert report["config"]["sim"]["start_lateral_noise_m"] == 0.3
@@ -149,13 +151,16 @@ def test_a_learned_policy_is_evaluated_with_its_camera_and_reported(tmp_path) ->
     assert {r["crash"]["obstacle_id"] for r in report["per_run"]} == {"wall"}
     assert all(r["seed"] == 1 and r["distance_m"] > 5 and r["duration_s"] > 1
                for r in report["per_run"])
-    assert report["steering_smoothness"] >= 0.0
-    assert all("steering_smoothness" in r for r in report["per_run"])
+    # the fake policy always answers 0 degrees: the command never moves
+    assert report["steering_smoothness"] == 0.0
+    assert [r["steering_smoothness"] for r in report["per_run"]] == [0.0] * 3
     saved = json.loads(path.read_text())
     assert saved["files"] == {"markdown": "report.md", "figure": "trajectories.png"}
     md = (path.parent / "report.md").read_text()
     assert "| crashes | 3 (100.0 %; 100.0 per 100 runs) |" in md and "fake.pt" in md
-    assert imread(path.parent / "trajectories.png").shape[2] in (3, 4)
+    image = imread(path.parent / "trajectories.png")
+    red = (image[..., 0] > 0.8) & (image[..., 1] < 0.25) & (image[..., 2] < 0.25)
+    assert red.sum() > 50  # the red trajectories were drawn, not only the map
 
 
 def test_cli_evaluate_with_a_bad_checkpoint_is_one_line_and_exit_2(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
