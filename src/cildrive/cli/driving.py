@@ -12,6 +12,7 @@ from typing import Any
 from cildrive.cli.common import (
     add_config_options,
     flag_overrides,
+    non_negative_int,
     out_path,
     print_config,
 )
@@ -128,7 +129,8 @@ def add_commands(sub: Any) -> None:
                        "report.md and a trajectory figure")
     _driver_options(q)
     q.add_argument("--runs", type=int, default=None, help="seeded episodes (default 100)")
-    q.add_argument("--seed", type=int, default=None, help="root seed of all runs (default 0)")
+    q.add_argument("--seed", type=non_negative_int, default=None,
+                   help="root seed of all runs (default 0)")
     q.add_argument("--out", default=None, metavar="DIR",
                    help="folder for the report files (required)")
     q.add_argument("--batch-size", type=int, default=None,
@@ -150,7 +152,7 @@ def add_commands(sub: Any) -> None:
                        "purpose and steering")
     _driver_options(q)
     q.add_argument("-o", "--output", required=True, help="the .mp4 or .gif to write")
-    q.add_argument("--seed", type=int, default=0,
+    q.add_argument("--seed", type=non_negative_int, default=0,
                    help="root seed, as for evaluate: run R here is run R there")
     q.add_argument("--run", type=int, default=0, help="which run of that seed (from 0)")
     q.add_argument("--scale", type=int, default=2, help="camera image magnification")

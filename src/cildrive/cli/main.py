@@ -1,22 +1,29 @@
 """The ``cildrive`` command line: ``cildrive <noun|verb> ...``, ``--help`` on every level.
 
 Heavy modules are imported inside the commands, so that ``cildrive --help`` is quick.
-Errors in user input (:class:`cildrive.core.errors.CildriveError`) print one line on stderr
-and exit with status 2; nothing is left half-written.
+Errors in user input (:class:`cildrive.core.errors.CildriveError`), usage errors and
+operating-system errors (a full disk, a read-only folder) print one line on stderr and exit
+with status 2; nothing is left half-written. A closed stdout (``cildrive ... | head``) ends
+the command quietly with status 141, as a shell tool killed by SIGPIPE would.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import select
+import signal
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from cildrive.cli.common import (
     EXIT_USAGE,
     add_config_options,
     flag_overrides,
+    non_negative_int,
+    os_error_line,
     out_path,
     print_config,
     save_png,
@@ -215,8 +222,16 @@ def cmd_collect(args: argparse.Namespace) -> int:
 
 
 # ------------------------------------------------------------------------------ parser
+class _Parser(argparse.ArgumentParser):
+    """argparse with a usage error as one line, as every other error (the subcommands'
+    parsers are of this class too); the usage itself is one ``--help`` away."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = _Parser(
         prog="cildrive",
         description="Conditional imitation learning for driving, with an embedded simulator.",
     )
@@ -267,7 +282,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--montage", default=None, metavar="PNG",
                    help="also write a montage of frames with their labels")
     q.add_argument("--frames", type=int, default=16, help="frames in the montage")
-    q.add_argument("--seed", type=int, default=0, help="which frames the montage draws")
+    q.add_argument("--seed", type=non_negative_int, default=0,
+                   help="which frames the montage draws")
     q.add_argument("--force", action="store_true", help="overwrite an existing montage")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=cmd_data_inspect)
@@ -305,8 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="built-in name or scene YAML path; repeat for several scenes "
                         "(required)")
     q.add_argument("--episodes", type=int, default=None, help="episodes per scene (required)")
-    q.add_argument("--seed", type=int, default=None, help="root seed of all episodes "
-                   "(required)")
+    q.add_argument("--seed", type=non_negative_int, default=None,
+                   help="root seed of all episodes (required)")
     q.add_argument("--out", default=None, help="the .h5 file to write (required)")
     q.add_argument("--workers", type=int, default=None,
                    help="parallel driving processes (default 1)")
@@ -338,24 +354,71 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _count_problem(args: argparse.Namespace) -> str | None:
     for name in ("envs", "steps", "repeats", "width", "height", "dpi", "frames", "scale",
                  "episodes", "workers", "batch_size", "runs", "epochs"):
         value = getattr(args, name, None)
         if value is not None and value < 1:
-            print(f"cildrive: error: --{name.replace('_', '-')} must be at least 1, got {value}",
-                  file=sys.stderr)
-            return EXIT_USAGE
+            return f"--{name.replace('_', '-')} must be at least 1, got {value}"
+    return None
+
+
+def _output_of(args: argparse.Namespace | None) -> str | None:
+    """The file or folder the command writes, to name where an error has no file name
+    (HDF5 reports a full disk without one)."""
+    for name in ("out", "output", "onnx", "montage"):
+        value = getattr(args, name, None)
+        if isinstance(value, str | os.PathLike):
+            return os.fspath(value)
+    return None
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout is a pipe whose reader has gone (poll reports POLLERR on it), rather
+    than some other pipe (a worker's, ffmpeg's) having broken."""
     try:
-        return int(args.func(args))
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return False
+    if not hasattr(select, "poll"):
+        return True
+    poller = select.poll()
+    poller.register(fd, select.POLLOUT)
+    return any(events & select.POLLERR for _, events in poller.poll(0))
+
+
+def _quiet_exit() -> int:
+    """For a closed stdout: no message, and what is left in stdout's buffer goes to
+    /dev/null, so that Python's exit does not print "Exception ignored" (see the note on
+    SIGPIPE in the docs of the signal module)."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
+    os.close(devnull)
+    return 128 + signal.SIGPIPE
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args: argparse.Namespace | None = None
+    try:
+        args = build_parser().parse_args(argv)  # a type may raise ConfigError
+        problem = _count_problem(args)
+        if problem is not None:
+            raise CildriveError(problem)
+        code = int(args.func(args))
+        sys.stdout.flush()  # a closed stdout shows here, not in Python's exit
+        return code
     except CildriveError as exc:
         print(f"cildrive: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("cildrive: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError) and _stdout_closed():
+            return _quiet_exit()
+        line = os_error_line(exc, _output_of(args), resumable=hasattr(args, "resume"))
+        print(f"cildrive: error: {line}", file=sys.stderr)
+        return EXIT_USAGE
 
 
 if __name__ == "__main__":
