@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from gymnasium.vector import AutoresetMode
 
 import cildrive  # noqa: F401  (registers the envs)
 from cildrive.core.errors import ConfigError
@@ -188,3 +189,89 @@ def test_steer_only_action_mode_holds_cruise_speed() -> None:
         *_, info = env.step(np.array([0.0], dtype=np.float32))
     assert info["speed_mps"] == pytest.approx(15.0 / 3.6, abs=0.1)
     assert math.isfinite(info["lateral_error_m"])
+
+
+# ------------------------------------------------------------------------- strictness
+@pytest.mark.parametrize("action", [
+    [0.1, 3.0, 0.0],                  # three numbers where two are expected
+    np.zeros((2, 2), dtype=np.float32),
+    np.array([[0.1, 3.0]]),           # a batch of one is not one action
+    0.1,
+    "left",
+])
+def test_an_action_of_the_wrong_shape_raises(action: object) -> None:
+    env = CILDriveEnv(corridor(), config={**SMALL, "render": False})
+    env.reset(seed=0)
+    with pytest.raises(gym.error.InvalidAction, match=r"expected \(2,\)"):
+        env.step(action)  # type: ignore[arg-type]
+    *_, info = env.step([0.1, 3.0])  # a list of two floats is fine, and nothing was driven
+    assert info["time_s"] == pytest.approx(env.config.control_dt_s)
+    env.close()
+
+
+def test_steer_only_takes_one_number_and_refuses_two() -> None:
+    env = CILDriveEnv(corridor(), config={**SMALL, "render": False, "action_mode": "steer"})
+    env.reset(seed=0)
+    env.step(np.array([0.0], dtype=np.float32))
+    env.step([0.0])
+    with pytest.raises(gym.error.InvalidAction, match=r"shape \(2,\), expected \(1,\)"):
+        env.step(np.array([0.0, 5.0], dtype=np.float32))
+    env.close()
+
+
+def test_vector_env_refuses_actions_of_the_wrong_shape() -> None:
+    venv = CILDriveVectorEnv(num_envs=2, scene=corridor(), config={**SMALL, "render": False})
+    venv.reset(seed=0)
+    for bad in (np.zeros(4), np.zeros((2, 3)), np.zeros((1, 2)), np.zeros((4, 1))):
+        with pytest.raises(gym.error.InvalidAction, match=r"expected \(2, 2\)"):
+            venv.step(bad)
+    venv.step([[0.0, 5.0], [0.0, 0.0]])
+    venv.close()
+
+
+@pytest.mark.parametrize("ending", ["crash", "timeout"])
+def test_step_after_the_episode_ended_needs_reset(ending: str) -> None:
+    cfg = {**SMALL, "render": False, **({"timeout_s": 1.0} if ending == "timeout" else {})}
+    env = CILDriveEnv(corridor(wall_at_m=10.0), config=cfg)
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step([0.0, 5.0])  # before the first reset
+    env.reset(seed=0)
+    for _ in range(200):
+        *_, term, trunc, info = env.step([0.0, 5.0])
+        if term or trunc:
+            break
+    assert info["outcome"] == ending
+    with pytest.raises(gym.error.ResetNeeded):
+        env.step([0.0, 5.0])
+    env.reset(seed=0)
+    *_, term, trunc, info = env.step([0.0, 5.0])
+    assert info["outcome"] == "running" and not (term or trunc)
+    env.close()
+
+
+def test_vector_env_step_before_reset_needs_reset() -> None:
+    venv = CILDriveVectorEnv(num_envs=2, scene=corridor(), config={**SMALL, "render": False})
+    with pytest.raises(gym.error.ResetNeeded):
+        venv.step(np.zeros((2, 2)))
+    venv.close()
+
+
+def test_vector_env_without_autoreset_keeps_ended_slots_frozen() -> None:
+    """The harness's way: a slot that ended is stepped (frozen) until reset_mask resets it."""
+    venv = CILDriveVectorEnv(num_envs=2, scene=corridor(wall_at_m=10.0),
+                             config={**SMALL, "render": False},
+                             autoreset_mode=AutoresetMode.DISABLED)
+    venv.reset(seed=0)
+    actions = np.array([[0.0, 5.0], [0.0, 0.0]])
+    for _ in range(200):
+        _, _, term, _, infos = venv.step(actions)
+        if term[0]:
+            break
+    assert term[0]
+    pose = infos["pose"][0].copy()
+    _, rew, term, _, infos = venv.step(actions)
+    assert rew[0] == 0.0 and not term[0] and np.array_equal(infos["pose"][0], pose)
+    assert infos["outcome"][0] == "crash"
+    venv.reset(options={"reset_mask": np.array([True, False])})
+    assert venv.running().all()
+    venv.close()

@@ -9,8 +9,12 @@ Action (float32):
     ``[steer]`` or ``[steer, target_speed_mps]`` (``SimConfig.action_mode``); ``steer`` in
     -1 .. 1 is full lock either way at the steering wheel (-540 .. 540 degrees,
     :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`), positive to the left.
+An action of another shape (three numbers, a (2, 2) array) raises
+:class:`gymnasium.error.InvalidAction`; nothing is reshaped. Values beyond the bounds are
+clipped to them.
 Reward: metres of route progress in the step, minus ``crash_penalty`` on a crash.
-Terminated: a crash or the end of the route; truncated: the timeout.
+Terminated: a crash or the end of the route; truncated: the timeout. ``step`` before the
+first ``reset`` or after the episode ended raises :class:`gymnasium.error.ResetNeeded`.
 ``info``: pose [x, y, yaw], speed, progress, route completion, lateral error, outcome,
 crash details (what was hit, where), start id, purpose.
 """
@@ -23,6 +27,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import InvalidAction, ResetNeeded
 
 from cildrive.core.config import build, to_plain
 from cildrive.core.purposes import DrivingPurpose
@@ -78,6 +83,23 @@ def action_space(config: SimConfig) -> spaces.Box:
     )
 
 
+def as_action(action: Any, space: spaces.Space[Any], config: SimConfig, *,
+              batched: bool = False) -> np.ndarray:
+    """``action`` as float64 of exactly ``space``'s shape (a list of numbers will do), or
+    InvalidAction: a silent reshape would hide a policy that emits the wrong layout."""
+    layout = ("[steer]" if config.action_mode is ActionMode.STEER
+              else "[steer, target_speed_mps]") + (" per sub-env" if batched else "")
+    expected = f"{space.shape}: {layout} (sim.action_mode={config.action_mode.value})"
+    try:
+        a = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidAction(f"action is not numbers ({str(action)[:80]!r}), expected "
+                            f"{expected}") from None
+    if a.shape != space.shape:
+        raise InvalidAction(f"action has shape {a.shape}, expected {expected}")
+    return a
+
+
 class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
     """One vehicle in a scene of the embedded simulator (see the module docstring)."""
 
@@ -99,6 +121,7 @@ class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
         self.batch = DriveBatch(self.scene, 1, self.config)
         self.observation_space = observation_space(self.config)
         self.action_space = action_space(self.config)
+        self._needs_reset = True  # before the first reset and after an episode's end
 
     def _obs(self) -> dict[str, Any]:
         b = self.batch
@@ -114,12 +137,17 @@ class CILDriveEnv(gym.Env[dict[str, Any], np.ndarray]):
     ) -> tuple[dict[str, Any], dict[str, Any]]:
         super().reset(seed=seed)
         self.batch.reset([0], [self.np_random], [options])
+        self._needs_reset = False
         return self._obs(), self.batch.info(0)
 
     def step(self, action: np.ndarray) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
-        res = self.batch.step(np.asarray(action, dtype=np.float64)[None])
-        return (self._obs(), float(res.reward[0]), bool(res.terminated[0]),
-                bool(res.truncated[0]), self.batch.info(0))
+        if self._needs_reset:
+            raise ResetNeeded("step() needs reset() first: before the first episode and "
+                              "after an episode terminated or was truncated")
+        res = self.batch.step(as_action(action, self.action_space, self.config)[None])
+        terminated, truncated = bool(res.terminated[0]), bool(res.truncated[0])
+        self._needs_reset = terminated or truncated
+        return (self._obs(), float(res.reward[0]), terminated, truncated, self.batch.info(0))
 
     def render(self) -> np.ndarray | None:
         if self.render_mode == "rgb_array":

@@ -5,7 +5,9 @@ Observations, actions, rewards and flags are stacked along the first axis, as fo
 Gymnasium vector env. Autoreset follows Gymnasium's default ``next-step`` mode: the step
 after a sub-env ends resets it and returns its first observation (reward 0, not done).
 With ``autoreset_mode="disabled"``, ended sub-envs stay frozen until
-``reset(options={"reset_mask": mask})``.
+``reset(options={"reset_mask": mask})``. Actions must have the shape of ``action_space``,
+(N, A), else :class:`gymnasium.error.InvalidAction`; ``step`` before the first ``reset``
+raises :class:`gymnasium.error.ResetNeeded`.
 
 ``infos`` holds arrays over the sub-envs (``pose`` (N, 3), ``speed_mps``,
 ``progress_m``, ``route_completion``, ``lateral_error_m``, ``time_s``, ``outcome``,
@@ -18,6 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
@@ -27,6 +30,7 @@ from cildrive.sim.config import SimConfig
 from cildrive.sim.env import (
     SceneSource,
     action_space,
+    as_action,
     make_config,
     observation_space,
     resolve_scene,
@@ -64,6 +68,7 @@ class CILDriveVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        self._started = False  # reset() was called
 
     # ---------------------------------------------------------------------------------
     def _obs(self) -> dict[str, np.ndarray]:
@@ -111,12 +116,15 @@ class CILDriveVectorEnv(VectorEnv):
         self.batch.reset(idx, [self._rngs[i] for i in idx],
                          [{**options, **(per_env[i] or {})} for i in idx])
         self._needs_reset[idx] = False
+        self._started = True
         return self._obs(), self._infos()
 
     def step(self, actions: np.ndarray) -> tuple[
         dict[str, np.ndarray], np.ndarray, np.ndarray, np.ndarray, dict[str, Any]
     ]:
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        if not self._started:
+            raise ResetNeeded("step() needs reset() first")
+        actions = as_action(actions, self.action_space, self.config, batched=True)
         resetting = self._needs_reset.copy()
         if resetting.any():
             idx = [int(i) for i in np.flatnonzero(resetting)]
