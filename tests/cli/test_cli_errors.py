@@ -204,7 +204,22 @@ def test_a_broken_pipe_that_is_not_stdout_is_one_line(
     code, _, err = run_main(["collect", "--scene", "narrow_track", "--episodes", "1",
                              "--seed", "0", "--out", str(out), "--no-progress"], capsys)
     assert code == 2
-    assert_one_line(err, f"{out}: broken pipe")
+    assert_one_line(err, "cildrive: error: broken pipe")
+
+
+def test_an_os_error_of_reading_does_not_blame_the_output(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    def collect(_request: object) -> None:  # h5py's way with a corrupt file: no errno
+        raise OSError("Unable to synchronously open file (file signature not found)\nmore")
+
+    monkeypatch.setattr("cildrive.rollout.collect.collect", collect)
+    out = tmp_path / "data.h5"
+    code, _, err = run_main(["collect", "--scene", "narrow_track", "--episodes", "1",
+                             "--seed", "0", "--out", str(out), "--no-progress"], capsys)
+    assert code == 2
+    assert_one_line(err, "cildrive: error: Unable to synchronously open file (file "
+                         "signature not found)\n")
 
 
 # ------------------------------------------------------------------------------ closed stdout

@@ -25,6 +25,9 @@ _OS_REASONS = {
     errno.EROFS: "read-only file system", errno.ENOENT: "no such file or directory",
 }
 _FULL = (errno.ENOSPC, errno.EDQUOT)
+# Errors that can only come from writing, so that the command's output is the file to name
+# when the error names none (HDF5 reports these without a file name)
+_WRITING = (*_FULL, errno.EROFS)
 # The temporary names of DEST, to name DEST instead: core.io.temp_path_for's
 # ``.STEM.PID.tmpSUFFIX`` and the dataset writer's ``.NAME.tmp-PID`` (``.NAME.merge-PID``)
 _TEMP_NAMES = (re.compile(r"^\.(?P<stem>.+)\.\d+\.tmp(?P<suffix>\.[^.]*)?$"),
@@ -69,9 +72,13 @@ def user_path(filename: str | bytes | int) -> str:
 
 
 def os_error_line(exc: OSError, output: str | None = None, resumable: bool = False) -> str:
-    """One line for an operating-system error: the file (the error's own, else the
-    command's ``output``), the reason in words, and for a full disk how to go on."""
-    where = user_path(exc.filename) if exc.filename is not None else output
+    """One line for an operating-system error: the file (the error's own, else for an
+    error of writing the command's ``output``), the reason in words, and for a full disk
+    how to go on."""
+    if exc.filename is not None:
+        where: str | None = user_path(exc.filename)
+    else:
+        where = output if exc.errno in _WRITING else None
     if exc.errno in _OS_REASONS:
         reason = _OS_REASONS[exc.errno]
     elif exc.errno is not None:
