@@ -174,3 +174,16 @@ def test_a_subset_of_runs_equals_the_same_runs_of_a_full_evaluation() -> None:
     assert [r.run_id for r in part] == [1, 3]
     for r in part:
         assert np.array_equal(r.trajectory, full[r.run_id].trajectory)
+
+
+def test_the_harness_drives_a_steer_only_env() -> None:
+    """In steer-only mode the env takes [steer] alone; the harness hands it that layout."""
+    from cildrive.expert.driver import ExpertDriver
+    from cildrive.rollout.harness import evaluation_sim_config
+    from cildrive.sim.config import ActionMode
+
+    cfg = evaluation_sim_config(action_mode=ActionMode.STEER, render=False,
+                                route_length_m=30.0)
+    results = run_episodes("narrow_track", lambda s, c: ExpertDriver(s, c.vehicle), runs=2,
+                           seed=4, sim_config=cfg, batch_size=2, progress=False)
+    assert [r.outcome for r in results] == ["success", "success"]

@@ -302,7 +302,9 @@ class _Loop:
         wheel_rad, target_mps = b.commands(applied)
         applied_deg = np.degrees(wheel_rad)
         purposes = np.asarray(obs["purpose"]).reshape(n)
-        next_obs, _, terminated, _, _ = self.env.step(applied)
+        # the env takes its own layout: [steer] alone in steer-only mode
+        width = self.env.single_action_space.shape[0]
+        next_obs, _, terminated, _, _ = self.env.step(applied[:, :width])
         idx = np.flatnonzero(active)
         clear, edge = self.geometry.measure(idx)
         for j, i in enumerate(idx):
