@@ -17,9 +17,13 @@ from cildrive.core.errors import ConfigError
 
 
 def is_number(value: Any) -> bool:
-    """An int or float (not a bool) that is finite."""
-    return (isinstance(value, int | float) and not isinstance(value, bool)
-            and math.isfinite(value))
+    """An int or float (not a bool) that is finite (an int too large for a float is not)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # e.g. 10**400, which YAML reads from 400 digits
+        return False
 
 
 def finite(value: Any, key: str, *, error: type[Exception] = ConfigError) -> float:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-import math
 import os
 import types
 import typing
@@ -20,10 +19,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-import yaml
-
+from cildrive.core.checks import is_number
 from cildrive.core.errors import ConfigError
 from cildrive.core.io import to_jsonable
+from cildrive.core.yaml_io import YamlError, YamlTooLarge, excerpt, parse_yaml, read_yaml
 
 T = TypeVar("T")
 
@@ -50,11 +49,9 @@ def read_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
     """A YAML file whose top level is a mapping (empty file: ``{}``), or ConfigError."""
     file = str(path)
     try:
-        raw = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{file}: cannot read: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{file}: not valid YAML: {exc}") from None
+        raw = read_yaml(path)  # bounded: size, values (aliases expanded) and depth
+    except YamlError as exc:
+        raise ConfigError(f"{file}: {exc.reason}") from None
     if raw is None:
         return {}
     if not isinstance(raw, dict):
@@ -113,9 +110,11 @@ def apply_override(raw: dict[str, Any], item: str) -> None:
     if not sep or not key:
         raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. optim.lr=3e-4")
     try:
-        value = yaml.safe_load(text) if text else None
-    except yaml.YAMLError:
-        value = text
+        value = parse_yaml(text) if text else None
+    except YamlTooLarge as exc:
+        raise ConfigError(f"--set {key}: {exc.reason}") from None
+    except YamlError:
+        value = text  # not YAML: the text itself
     node = raw
     parts = key.split(".")
     for part in parts[:-1]:
@@ -155,7 +154,7 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
         return _coerce(next(a for a in args if a is not type(None)), value, key)
     if typing.get_origin(hint) is tuple:
         if not isinstance(value, list | tuple):
-            raise ConfigError(f"{key}: must be a list, got {value!r}")
+            raise ConfigError(f"{key}: must be a list, got {excerpt(value)}")
         inner = args[0] if args else Any
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_coerce(inner, v, f"{key}[{i}]") for i, v in enumerate(value))
@@ -168,14 +167,14 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
             return hint(value)
         except ValueError:
             raise ConfigError(f"{key}: must be one of {[m.value for m in hint]}, got "
-                              f"{value!r}") from None
+                              f"{excerpt(value)}") from None
     if hint is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{key}: must be true or false, got {value!r}")
+            raise ConfigError(f"{key}: must be true or false, got {excerpt(value)}")
         return value
     if hint is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{key}: must be an integer, got {value!r}")
+            raise ConfigError(f"{key}: must be an integer, got {excerpt(value)}")
         return value
     if hint is float:
         if isinstance(value, str):  # YAML reads 1e-5 (no dot) as a string
@@ -183,12 +182,11 @@ def _coerce(hint: Any, value: Any, key: str) -> Any:
                 value = float(value)
             except ValueError:
                 pass
-        if isinstance(value, bool) or not isinstance(value, int | float) \
-                or not math.isfinite(value):
-            raise ConfigError(f"{key}: must be a finite number, got {value!r}")
+        if not is_number(value):
+            raise ConfigError(f"{key}: must be a finite number, got {excerpt(value)}")
         return float(value)
     if hint is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{key}: must be a string, got {value!r}")
+            raise ConfigError(f"{key}: must be a string, got {excerpt(value)}")
         return value
     return value
