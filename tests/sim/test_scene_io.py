@@ -74,7 +74,7 @@ BAD_DOCS = {
     "width not a number": (lambda d: d["roads"][0].update(width="wide"), "roads[0].width",
                            "not of type 'number'"),
     "negative width": (lambda d: d["roads"][0].update(width=-1), "roads[0].width",
-                       "less than or equal to the minimum"),
+                       "must be a finite number in (0, 100] m, got -1"),
     "unknown node": (lambda d: d["roads"][0].update(to="zz"), "roads[0].to", "unknown node 'zz'"),
     "polyline far from node": (lambda d: d["roads"][0].update(polyline=[[0, 0], [19, 0]]),
                                "roads[0].polyline[1]", "from node 'b'"),

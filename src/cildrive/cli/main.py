@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from cildrive.cli.common import (
@@ -88,8 +87,8 @@ def cmd_scene_show(args: argparse.Namespace) -> int:
     from cildrive.sim.scene_io import load_scene
     from cildrive.viz.mapplot import save_map
 
+    out = out_path(args.output, args.force)  # the whole request is checked before writing
     scene = load_scene(args.scene)
-    out = Path(args.output)
     save_map(scene, out, dpi=args.dpi)
     print(f"wrote {out}")
     return 0
@@ -98,21 +97,25 @@ def cmd_scene_show(args: argparse.Namespace) -> int:
 def cmd_scene_camera(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from cildrive.core.errors import SceneError
     from cildrive.sim.camera import Appearance, CameraConfig, Renderer
     from cildrive.sim.scene_io import load_scene
 
-    scene = load_scene(args.scene)
+    if args.random_appearance is not None and args.random_appearance < 0:
+        raise CildriveError(f"--random-appearance: a seed is a non-negative integer, got "
+                            f"{args.random_appearance}")
+    out = out_path(args.output, args.force)  # the whole request is checked before writing
+    camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov)
+    scene = load_scene(args.scene, need_starts=True)
     try:
         start = scene.start(args.start)
-    except KeyError as exc:
-        raise CildriveError(f"{args.scene}: {exc.args[0]}") from None
-    camera = CameraConfig(width=args.width, height=args.height, hfov_deg=args.hfov)
+    except SceneError as exc:
+        raise SceneError(exc.reason, file=args.scene) from None
     with Renderer(scene, camera, max_batch=1) as renderer:
         if args.random_appearance is not None:
             rng = np.random.default_rng(args.random_appearance)
             renderer.set_appearance(0, Appearance.random(rng))
         image = renderer.render(start.pose.as_array()[None])[0]
-    out = Path(args.output)
     save_png(image, out)
     print(f"wrote {out} ({args.width}x{args.height}, start {start.id!r})")
     return 0
@@ -248,6 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("scene", help="built-in name or YAML path")
     q.add_argument("-o", "--output", required=True, help="the PNG to write")
     q.add_argument("--dpi", type=int, default=150)
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
     q.set_defaults(func=cmd_scene_show)
     q = ss.add_parser("camera", help="save a front-camera frame from a start pose as PNG")
     q.add_argument("scene", help="built-in name or YAML path")
@@ -258,6 +262,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--hfov", type=float, default=90.0, help="horizontal field of view [deg]")
     q.add_argument("--random-appearance", type=int, default=None, metavar="SEED",
                    help="randomise lighting, colours and textures with this seed")
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
     q.set_defaults(func=cmd_scene_camera)
 
     data = sub.add_parser("data", help="recorded datasets: inspect, video")

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from cildrive.core.checks import all_finite
+from cildrive.core.checks import all_finite, positive
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.camera import Appearance, Renderer
@@ -56,8 +56,7 @@ class DriveBatch:
     def __init__(self, scene: Scene, n: int, config: SimConfig | None = None):
         if n < 1:
             raise ValueError(f"need at least one vehicle, got {n}")
-        if not scene.starts:
-            raise ValueError(f"scene {scene.name!r} has no start poses to reset to")
+        scene.start()  # SceneError (one line) for a scene without start poses
         self.scene, self.n = scene, n
         self.config = config = config or SimConfig()
         self.graph = RoadGraph(scene)
@@ -95,7 +94,10 @@ class DriveBatch:
         for i, rng, opt in zip(indices, rngs, options, strict=True):
             opt = opt or {}
             if "pose" in opt:
-                x, y, yaw = (float(v) for v in opt["pose"])
+                pose = all_finite(opt["pose"], "options.pose", error=ValueError)
+                if pose.shape != (3,):
+                    raise ValueError(f"options.pose: must be [x, y, yaw], got shape {pose.shape}")
+                x, y, yaw = (float(v) for v in pose)
                 self.start_id[i] = "custom"
             else:
                 start = (self.scene.start(opt["start"]) if "start" in opt
@@ -106,7 +108,9 @@ class DriveBatch:
             dyaw = rng.normal(0.0, cfg.start_yaw_noise_rad) if cfg.start_yaw_noise_rad else 0.0
             x, y = x - lat * math.sin(yaw), y + lat * math.cos(yaw)
             yaw = yaw + dyaw
-            length = float(opt.get("route_length_m", cfg.route_length_m))
+            length = opt.get("route_length_m", cfg.route_length_m)
+            length = positive(length.item() if isinstance(length, np.generic) else length,
+                              "options.route_length_m", error=ValueError)
             route = self.graph.route(x, y, yaw, length_m=length, rng=rng,
                                      choices=opt.get("route_choices"))
             self.routes[i] = route

@@ -35,10 +35,11 @@ SceneSource = str | os.PathLike[str] | Scene
 
 
 def resolve_scene(scene: SceneSource) -> Scene:
-    """A Scene object, a built-in scene name, or a scene file path -> a Scene."""
+    """A Scene object, a built-in scene name, or a scene file path -> a Scene to drive in
+    (a file without start poses is refused, naming the file)."""
     if isinstance(scene, Scene):
         return scene
-    return load_scene(scene)
+    return load_scene(scene, need_starts=True)
 
 
 def make_config(config: SimConfig | dict[str, Any] | None = None, **overrides: Any) -> SimConfig:

@@ -23,6 +23,8 @@ import shapely
 from shapely.geometry import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
+from cildrive.core.errors import SceneError
+
 SCENE_FORMAT_VERSION = 1
 
 
@@ -300,15 +302,18 @@ class Scene:
         return tuple(float(v) for v in shapely.union_all(geoms).bounds)  # type: ignore[return-value]
 
     def start(self, start_id: str | None = None) -> StartPose:
-        """A start pose by id (the first when ``None``)."""
+        """A start pose by id (the first when ``None``); SceneError if there is none."""
         if not self.starts:
-            raise KeyError(f"scene {self.name!r} has no start poses")
+            raise SceneError(f"scene {self.name!r} has no start poses; driving in it needs at "
+                             "least one (see 'starts' in docs/scenes.md)", key="starts")
         if start_id is None:
             return self.starts[0]
         for s in self.starts:
             if s.id == start_id:
                 return s
-        raise KeyError(f"scene {self.name!r} has no start pose {start_id!r}")
+        ids = ", ".join(s.id for s in self.starts[:10]) + (", ..." if len(self.starts) > 10
+                                                            else "")
+        raise SceneError(f"scene {self.name!r} has no start pose {start_id!r} (it has {ids})")
 
 
 # ---------------------------------------------------------------------- geometry helpers

@@ -3,15 +3,22 @@
 A scene file is checked in two passes. First its structure against the JSON Schema that
 ships with the package (``scene.schema.json``, printed by ``cildrive scene schema``); then
 its meaning: unique ids, references to nodes that exist, road ends that meet their nodes,
-polygons that are valid, start poses on the drivable area. Any problem raises one
-:class:`~cildrive.core.errors.SceneError` naming the file, the key path (``roads[2].width``)
-and the reason; a scene is either loaded whole or not at all.
+polygons that are valid, start poses on the drivable area. Every number must be finite and
+within the bounds the schema gives (coordinates within 10 km of the origin, obstacles at
+most 200 m, ...), and the roads, like the markings, may add up to at most
+:data:`MAX_TOTAL_LENGTH_M`: a scene that would make the simulator, the expert or the
+renderer allocate without bound is refused here, where the file and key are known. The
+YAML itself is read by the bounded loader of :mod:`cildrive.core.yaml_io`. Any problem
+raises one :class:`~cildrive.core.errors.SceneError` naming the file, the key path
+(``roads[2].width``) and the reason, quoting at most a short excerpt of a value; a scene is
+either loaded whole or not at all.
 
 The format is described for users in ``docs/scenes.md``.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -23,10 +30,13 @@ from typing import Any
 import jsonschema
 import shapely
 import yaml
+from shapely.errors import GEOSException
 from shapely.geometry import Point, Polygon
 
+from cildrive.core.checks import is_number
 from cildrive.core.errors import SceneError
 from cildrive.core.io import write_text_atomic
+from cildrive.core.yaml_io import EXCERPT_CHARS, YamlError, excerpt, parse_yaml, read_yaml
 from cildrive.sim.builtin import BUILTIN_SCENES
 from cildrive.sim.scene import (
     DEFAULT_COLOUR,
@@ -55,6 +65,7 @@ from cildrive.sim.scene import (
 
 FORMAT_NAME = "cildrive-scene"
 ENDPOINT_TOLERANCE_M = 0.05  # how far a road's geometry may end from its node
+MAX_TOTAL_LENGTH_M = 100_000.0  # the roads' centerlines together, and the markings [m]
 
 NAMED_COLOURS: dict[str, tuple[float, float, float]] = {
     "white": (0.92, 0.92, 0.88),
@@ -78,28 +89,54 @@ def scene_schema() -> dict[str, Any]:
     return json.loads(text)
 
 
+def _finite_number(checker: Any, instance: Any) -> bool:
+    # YAML reads .nan and .inf as floats, which JSON Schema's "number" accepts; here a
+    # number is finite (and a bool is none), so NaN fails "type" at its key path.
+    return is_number(instance)
+
+
+@cache
+def _validator() -> Any:
+    base = jsonschema.Draft202012Validator
+    cls = jsonschema.validators.extend(
+        base, type_checker=base.TYPE_CHECKER.redefine("number", _finite_number))
+    return cls(scene_schema())
+
+
 # ------------------------------------------------------------------------------ loading
-def load_scene(source: str | os.PathLike[str]) -> Scene:
-    """A scene from a built-in name (``narrow_track``, ``parking_lot``) or a YAML file path."""
+def load_scene(source: str | os.PathLike[str], *, need_starts: bool = False) -> Scene:
+    """A scene from a built-in name (``narrow_track``, ``parking_lot``) or a YAML file path.
+
+    With ``need_starts`` (for a command that drives in it), a scene without start poses
+    is refused too.
+    """
     text = os.fspath(source)
     if text in BUILTIN_SCENES:
-        return BUILTIN_SCENES[text]()
-    path = Path(text)
-    if not path.exists():
-        names = ", ".join(sorted(BUILTIN_SCENES))
-        raise SceneError(f"no such file, and not a built-in scene (built-in: {names})", file=text)
-    if path.is_dir():
-        raise SceneError("is a directory, expected a scene YAML file", file=text)
+        scene = BUILTIN_SCENES[text]()
+    else:
+        path = Path(text)
+        if not path.exists():
+            names = ", ".join(sorted(BUILTIN_SCENES))
+            raise SceneError(f"no such file, and not a built-in scene (built-in: {names})",
+                             file=text)
+        if path.is_dir():
+            raise SceneError("is a directory, expected a scene YAML file", file=text)
+        try:
+            raw = read_yaml(path)  # bounded: size, values (aliases expanded) and depth
+        except YamlError as exc:
+            raise SceneError(exc.reason, file=text) from None
+        scene = scene_from_dict(raw, file=text)
+    if need_starts:
+        require_starts(scene, file=text)
+    return scene
+
+
+def require_starts(scene: Scene, *, file: str | None = None) -> None:
+    """SceneError (naming ``file``) unless ``scene`` has a start pose: for what drives in it."""
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise SceneError(f"not valid YAML{where}: {problem}", file=text) from None
-    except (UnicodeDecodeError, OSError) as exc:
-        raise SceneError(f"cannot read: {exc}", file=text) from None
-    return scene_from_dict(raw, file=text)
+        scene.start()
+    except SceneError as exc:
+        raise SceneError(exc.reason, file=file, key=exc.key) from None
 
 
 def _key_path(parts: Any) -> str:
@@ -109,35 +146,98 @@ def _key_path(parts: Any) -> str:
     return out or "(top level)"
 
 
+_RANGE_KEYWORDS = ("minimum", "exclusiveMinimum", "maximum", "exclusiveMaximum")
+
+
+def _bounds_text(schema: dict[str, Any]) -> str:
+    """`` in [0.05, 200] m`` for a number schema: its bounds and its unit."""
+    def g(v: float) -> str:
+        return f"{v:.6g}"
+    lo_closed, lo_open = schema.get("minimum"), schema.get("exclusiveMinimum")
+    hi_closed, hi_open = schema.get("maximum"), schema.get("exclusiveMaximum")
+    lo, hi = (lo_closed if lo_open is None else lo_open), (hi_closed if hi_open is None
+                                                            else hi_open)
+    if lo is not None and hi is not None:
+        text = f" in {'(' if lo_open is not None else '['}{g(lo)}, {g(hi)}" \
+               f"{')' if hi_open is not None else ']'}"
+    elif lo is not None:
+        text = f" {'>' if lo_open is not None else '>='} {g(lo)}"
+    elif hi is not None:
+        text = f" {'<' if hi_open is not None else '<='} {g(hi)}"
+    else:
+        text = ""
+    desc = schema.get("description", "")
+    if text and desc.startswith("[") and "]" in desc:  # the unit, e.g. "[m]" or "[rad]"
+        text += " " + desc[1 : desc.index("]")]
+    return text
+
+
+def _cap(text: str, instance: Any) -> str:
+    """A schema message with the value it quotes cut to an excerpt."""
+    if len(text) <= 3 * EXCERPT_CHARS:
+        return text
+    r = repr(instance)  # no larger than the message that already holds it
+    if text.startswith(r):
+        text = excerpt(instance) + text[len(r):]
+    return text if len(text) <= 3 * EXCERPT_CHARS else text[: 3 * EXCERPT_CHARS - 3] + "..."
+
+
 def _schema_error_reason(err: jsonschema.ValidationError) -> str:
+    inst, schema = err.instance, err.schema if isinstance(err.schema, dict) else {}
     if (err.absolute_path and err.absolute_path[-1] == "colour") or (
         len(err.absolute_path) > 1 and err.absolute_path[-2] == "colour"
     ):
         return (f"a colour is [r, g, b] in 0..1, '#rrggbb' or one of "
-                f"{', '.join(sorted(NAMED_COLOURS))}; got {json.dumps(err.instance)}")
-    if err.validator == "oneOf" and err.path and "from" in (err.instance or {}):
+                f"{', '.join(sorted(NAMED_COLOURS))}; got {excerpt(inst)}")
+    number = isinstance(inst, int | float) and not isinstance(inst, bool)
+    if err.validator in _RANGE_KEYWORDS or (err.validator == "type" and number):
+        return f"must be a finite number{_bounds_text(schema)}, got {excerpt(inst)}"
+    if err.validator == "type" and isinstance(inst, str) and schema.get("type") == "number":
+        try:
+            float(inst)
+        except ValueError:
+            pass
+        else:  # YAML 1.1 reads 1e6 (no dot, unsigned exponent) as text
+            return (f"{excerpt(inst)} is not of type 'number' (YAML reads it as text; "
+                    f"write it like 1.0e+6)")
+    if err.validator == "oneOf" and err.path and isinstance(inst, dict) and "from" in inst:
         return "a road needs either 'polyline', or 'segments' together with 'heading'"
-    if err.validator == "oneOf" and isinstance(err.instance, dict) and "node" in err.instance:
+    if err.validator == "oneOf" and isinstance(inst, dict) and "node" in inst:
         return "an intersection needs either 'polygon', or 'size' (with an optional 'yaw')"
-    if err.validator == "oneOf" and isinstance(err.instance, dict):
-        return f"must be one of the documented forms, got {json.dumps(err.instance)[:80]}"
-    if err.validator == "not" and not isinstance(err.instance, dict):
-        return f"must not be {json.dumps(err.instance)}"
-    if err.validator == "additionalProperties":
-        return err.message.replace("Additional properties are not allowed", "unknown key")
+    if err.validator == "oneOf" and isinstance(inst, dict):
+        return f"must be one of the documented forms, got {excerpt(inst)}"
+    if err.validator == "not" and not isinstance(inst, dict):
+        return f"must not be {excerpt(inst)}"
+    if err.validator == "additionalProperties" and isinstance(inst, dict):
+        known = schema.get("properties", {})
+        extras = sorted((k for k in inst if k not in known), key=str)
+        names = ", ".join(excerpt(k) for k in extras[:5]) + (", ..." if len(extras) > 5 else "")
+        return f"unknown key ({names} {'was' if len(extras) == 1 else 'were'} unexpected)"
     if err.validator == "const" and err.path and err.path[-1] == "format":
         return f"must be '{FORMAT_NAME}' (is this a cildrive scene file?)"
-    return err.message
+    return _cap(err.message, inst)
+
+
+_by_relevance = jsonschema.exceptions.by_relevance()
+
+
+def _relevance(err: jsonschema.ValidationError) -> tuple[Any, ...]:
+    # jsonschema's order without its tie-break on the key path, which prefers the last of
+    # sibling errors: of equally relevant errors the first (in key order) is reported.
+    r = _by_relevance(err)
+    return (r[0], *r[2:])
 
 
 def scene_from_dict(raw: Any, *, file: str | None = None) -> Scene:
     """Validate a parsed scene document and build the :class:`Scene`."""
     if not isinstance(raw, dict):
         raise SceneError("the document must be a mapping of scene keys", file=file)
-    validator = jsonschema.Draft202012Validator(scene_schema())
-    errors = sorted(validator.iter_errors(raw), key=lambda e: (list(e.path), e.validator))
+    # Sorted by key path (ints before strings where a malformed document mixes them).
+    errors = sorted(_validator().iter_errors(raw), key=lambda e: (
+        [(isinstance(p, str), p if isinstance(p, str | int) else str(p)) for p in e.path],
+        str(e.validator)))
     if errors:
-        err = jsonschema.exceptions.best_match(errors)
+        err = jsonschema.exceptions.best_match(errors, key=_relevance)
         reason = _schema_error_reason(err)
         path = list(err.absolute_path)
         if len(path) > 1 and path[-2] == "colour":
@@ -193,6 +293,8 @@ class _Builder:
         )
         node_by_id = {n.id: n for n in nodes}
         roads = tuple(self.road(i, r, node_by_id) for i, r in enumerate(raw["roads"]))
+        self.total_length("roads", [r.points or None for r in roads],
+                          [sum(s.length_m for s in r.segments) for r in roads])
         used = {r.start for r in roads} | {r.end for r in roads}
         for i, n in enumerate(nodes):
             if n.id not in used:
@@ -218,6 +320,7 @@ class _Builder:
             )
             for m in raw.get("markings", [])
         )
+        self.total_length("markings", [m.points for m in markings], [0.0] * len(markings))
         g = raw.get("ground", {})
         ground = Ground(
             offroad=GroundMaterial(g.get("offroad", "grass")),
@@ -239,8 +342,22 @@ class _Builder:
             intersections=intersections, obstacles=obstacles, starts=starts, markings=markings,
             ground=ground, area=area,
         )
-        self.check_area(scene)
+        try:
+            self.check_area(scene)
+        except GEOSException as exc:  # a safety net: finite, bounded input should not
+            raise self.fail("area", f"the drivable area cannot be computed ({exc})") from None
         return scene
+
+    def total_length(self, section: str, polylines: list[Any], lengths: list[float]) -> None:
+        """SceneError once the section's lines add up to more than MAX_TOTAL_LENGTH_M: the
+        simulator samples every road every 0.25 m, the renderer cuts markings into dashes."""
+        total = 0.0
+        for i, (pts, length) in enumerate(zip(polylines, lengths, strict=True)):
+            total += length + (sum(math.dist(a, b) for a, b in itertools.pairwise(pts))
+                               if pts else 0.0)
+            if total > MAX_TOTAL_LENGTH_M:
+                raise self.fail(f"{section}[{i}]", f"the {section} add up to more than "
+                                f"{MAX_TOTAL_LENGTH_M:g} m here, the most a scene may have")
 
     def road(self, i: int, r: dict[str, Any], nodes: dict[str, Node]) -> Road:
         key = f"roads[{i}]"
@@ -417,6 +534,6 @@ def dump_scene(scene: Scene, path: str | os.PathLike[str], *, force: bool = Fals
     if out.exists() and not force:
         raise SceneError("exists; pass --force to overwrite it", file=str(out))
     text = scene_to_yaml(scene)
-    scene_from_dict(yaml.safe_load(text), file=str(out))  # never write what we cannot read
+    scene_from_dict(parse_yaml(text), file=str(out))  # never write what we cannot read
     write_text_atomic(out, text)
     return out
