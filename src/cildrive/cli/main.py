@@ -83,10 +83,15 @@ def cmd_scene_schema(args: argparse.Namespace) -> int:
     return 0
 
 
+MAX_MAP_DPI = 600  # scene show: a 10 x 20 inch map at most 6000 x 12000 px
+
+
 def cmd_scene_show(args: argparse.Namespace) -> int:
     from cildrive.sim.scene_io import load_scene
     from cildrive.viz.mapplot import save_map
 
+    if args.dpi > MAX_MAP_DPI:
+        raise CildriveError(f"--dpi: at most {MAX_MAP_DPI}, got {args.dpi}")
     out = out_path(args.output, args.force)  # the whole request is checked before writing
     scene = load_scene(args.scene)
     save_map(scene, out, dpi=args.dpi)
@@ -250,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
     q = ss.add_parser("show", help="draw the top-down map of a scene as PNG")
     q.add_argument("scene", help="built-in name or YAML path")
     q.add_argument("-o", "--output", required=True, help="the PNG to write")
-    q.add_argument("--dpi", type=int, default=150)
+    q.add_argument("--dpi", type=int, default=150, help=f"at most {MAX_MAP_DPI}")
     q.add_argument("--force", action="store_true", help="overwrite an existing file")
     q.set_defaults(func=cmd_scene_show)
     q = ss.add_parser("camera", help="save a front-camera frame from a start pose as PNG")

@@ -109,6 +109,10 @@ def describe(exc: yaml.YAMLError) -> str:
     ``refused at line L, column C: ...`` beyond a limit (an excerpt of the problem only)."""
     mark = getattr(exc, "problem_mark", None)
     where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+    if isinstance(exc, yaml.reader.ReaderError):  # a character YAML does not allow
+        char = exc.character
+        code = f"#x{char:04x}" if isinstance(char, int) else excerpt(char)
+        return f"not valid YAML at character {exc.position + 1}: {exc.reason} ({code})"
     problem = getattr(exc, "problem", None) or (str(exc).splitlines() or ["unreadable"])[0]
     if len(problem) > 2 * EXCERPT_CHARS:
         problem = problem[: 2 * EXCERPT_CHARS - 3] + "..."
@@ -119,8 +123,10 @@ def describe(exc: yaml.YAMLError) -> str:
 def parse_yaml(text: str, *, max_nodes: int = MAX_YAML_NODES,
                max_depth: int = MAX_YAML_DEPTH) -> Any:
     """The one document in ``text``, as ``yaml.safe_load`` gives it, or :class:`YamlError`."""
-    loader = BoundedSafeLoader(text, max_nodes=max_nodes, max_depth=max_depth)
+    loader = None
     try:
+        # The reader checks the characters as it starts: inside the try.
+        loader = BoundedSafeLoader(text, max_nodes=max_nodes, max_depth=max_depth)
         return loader.get_single_data()
     except YamlLimitError as exc:
         raise YamlTooLarge(describe(exc)) from None
@@ -129,7 +135,8 @@ def parse_yaml(text: str, *, max_nodes: int = MAX_YAML_NODES,
     except RecursionError:  # a deep stack at the caller leaves less room than max_depth
         raise YamlTooLarge("refused: nested too deeply to read") from None
     finally:
-        loader.dispose()
+        if loader is not None:
+            loader.dispose()
 
 
 def read_yaml(path: str | os.PathLike[str], *, max_bytes: int = MAX_YAML_BYTES) -> Any:
