@@ -3,7 +3,6 @@ memory; documents within the limits load exactly as ``yaml.safe_load`` loads the
 
 from __future__ import annotations
 
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -32,16 +31,15 @@ def alias_bomb(levels: int, key: str = "obstacles") -> str:
 
 
 def refused_fast(text: str) -> YamlError:
+    """Refused in little memory (which also bounds the time: nothing is expanded)."""
     tracemalloc.start()
-    t0 = time.perf_counter()
     try:
         with pytest.raises(YamlTooLarge) as err:
             parse_yaml(text)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert time.perf_counter() - t0 < 10.0
-    assert peak < 100 * 2**20
+    assert peak < 20 * 2**20
     assert "\n" not in err.value.reason and len(err.value.reason) < 300
     return err.value
 
@@ -86,10 +84,14 @@ def test_a_file_over_the_size_cap_is_refused_without_reading_it(tmp_path: Path) 
     big = tmp_path / "big.yaml"
     with big.open("wb") as f:
         f.truncate(MAX_YAML_BYTES + 1)  # sparse: nothing to read fast, if it were read
-    t0 = time.perf_counter()
-    with pytest.raises(YamlTooLarge, match="MiB"):
-        read_yaml(big)
-    assert time.perf_counter() - t0 < 1.0
+    tracemalloc.start()
+    try:
+        with pytest.raises(YamlTooLarge, match="MiB"):
+            read_yaml(big)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 2**20
 
 
 def test_read_errors_are_one_line(tmp_path: Path) -> None:

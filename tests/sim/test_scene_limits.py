@@ -20,7 +20,13 @@ from cildrive.sim.builtin import BUILTIN_SCENES
 from cildrive.sim.config import SimConfig
 from cildrive.sim.env import CILDriveEnv
 from cildrive.sim.generator import generate_scene
-from cildrive.sim.scene_io import load_scene, scene_from_dict, scene_to_dict, scene_to_yaml
+from cildrive.sim.scene_io import (
+    load_scene,
+    scene_from_dict,
+    scene_from_yaml,
+    scene_to_dict,
+    scene_to_yaml,
+)
 from cildrive.sim.testing import corridor, junction
 
 Doc = dict[str, Any]
@@ -199,6 +205,14 @@ def test_no_start_poses_is_one_line_where_a_start_is_needed(
     assert "narrow_track: scene 'narrow_track' has no start pose 'nope' (it has " in \
         one_error_line(capsys)
     assert not (tmp_path / "c.png").exists()
+
+
+def test_scene_text_from_a_dataset_is_read_by_the_bounded_loader() -> None:
+    text = scene_to_yaml(corridor())
+    assert scene_to_dict(scene_from_yaml(text)) == scene_to_dict(corridor())
+    with pytest.raises(SceneError, match=r"^d\.h5:scenes\[0\]: refused at line"):
+        scene_from_yaml(text.replace("obstacles: []", "obstacles: &x [*x]"),
+                        file="d.h5:scenes[0]")
 
 
 def test_custom_reset_poses_are_finite() -> None:

@@ -131,6 +131,15 @@ def load_scene(source: str | os.PathLike[str], *, need_starts: bool = False) -> 
     return scene
 
 
+def scene_from_yaml(text: str, *, file: str | None = None) -> Scene:
+    """A scene from YAML text (e.g. one embedded in a dataset), read by the bounded loader."""
+    try:
+        raw = parse_yaml(text)
+    except YamlError as exc:
+        raise SceneError(exc.reason, file=file) from None
+    return scene_from_dict(raw, file=file)
+
+
 def require_starts(scene: Scene, *, file: str | None = None) -> None:
     """SceneError (naming ``file``) unless ``scene`` has a start pose: for what drives in it."""
     try:
@@ -534,6 +543,6 @@ def dump_scene(scene: Scene, path: str | os.PathLike[str], *, force: bool = Fals
     if out.exists() and not force:
         raise SceneError("exists; pass --force to overwrite it", file=str(out))
     text = scene_to_yaml(scene)
-    scene_from_dict(parse_yaml(text), file=str(out))  # never write what we cannot read
+    scene_from_yaml(text, file=str(out))  # never write what we cannot read
     write_text_atomic(out, text)
     return out
