@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from cildrive.core.errors import DatasetError
-from cildrive.data.format import INPUT_FIELDS
+from cildrive.data.format import INPUT_FIELDS, parse_outcome
 from cildrive.data.reader import Dataset
 from cildrive.data.synthetic import synthetic_episode
 from cildrive.data.writer import DatasetWriter
@@ -104,7 +104,7 @@ def _assert_runs_intact(path: Path, runs: list[int]) -> None:
                 np.testing.assert_array_equal(
                     got[name], np.asarray(want.frames[name]).astype(got[name].dtype), name)
             assert (got["episode_index"] == e).all()
-            assert ds.episode(e)["outcome"] == want.outcome
+            assert ds.episode(e)["outcome"] == parse_outcome(want.outcome).label
 
 
 def _reference(tmp_path: Path) -> Path:

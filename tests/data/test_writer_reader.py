@@ -19,6 +19,7 @@ from cildrive.data.format import (
     SCHEMA_VERSION,
     EpisodeBuffer,
     EpisodeData,
+    parse_outcome,
 )
 from cildrive.data.reader import Dataset, open_dataset
 from cildrive.data.shards import merge_shards
@@ -78,7 +79,8 @@ def test_round_trip_of_every_field_metadata_and_scene(tmp_path: Path) -> None:
             np.testing.assert_array_equal(got["frame_index"], np.arange(want.length))
             row = ds.episode(e)
             assert row == {"episode": e, "start": start, "length": want.length, "run_id": e,
-                           "scene_index": 0, "scene": "narrow_track", "outcome": want.outcome,
+                           "scene_index": 0, "scene": "narrow_track",
+                           "outcome": parse_outcome(want.outcome).label,
                            "noise": want.noise, "route_length_m": want.route_length_m,
                            "seed_entropy": want.seed_entropy, "spawn_key": want.spawn_key}
             start += want.length

@@ -118,6 +118,28 @@ def test_another_format_version_is_refused_clearly(tiny_run: Path, tmp_path: Pat
     ({"purpose_order": ["follow", "left", "right", "reverse"]}, "purpose_order",
      "do not match"),
     ({"config": {"model": {"dropout": 7}}}, "config", "its config is not valid here"),
+    ({"config": [1]}, "config", "must be a mapping, got list"),
+    ({"model": [1, 2]}, "model", "must be a mapping, got list"),
+    ({"model": "weights"}, "model", "must be a mapping, got str"),
+    ({"model": {"backbone.w": "x"}}, "model", "not a state dict (entry 'backbone.w' is str"),
+    ({"branch_of_purpose": [0, 1, 2, 3]}, "branch_of_purpose", "must be a mapping"),
+    ({"branch_of_purpose": {"follow": 0}}, "branch_of_purpose", "do not match"),
+    ({"branch_of_purpose": {"follow": -1, "straight": 1, "left": 2, "right": 3}},
+     "branch_of_purpose.follow", "branch -1 is not one of the network's branches (an integer "
+     "in 0..3)"),
+    ({"branch_of_purpose": {"follow": 0, "straight": 1, "left": 2, "right": 4}},
+     "branch_of_purpose.right", "branch 4 is not one of the network's branches"),
+    ({"branch_of_purpose": {"follow": 0, "straight": "1", "left": 2, "right": 3}},
+     "branch_of_purpose.straight", "branch '1' is not one"),
+    ({"branch_of_purpose": {"follow": 0, "straight": 1.0, "left": 2, "right": 3}},
+     "branch_of_purpose.straight", "branch 1.0 is not one"),
+    ({"format_version": str(FORMAT_VERSION)}, "format_version",
+     f"format version '{FORMAT_VERSION}' (written by"),
+    ({"format_version": float(FORMAT_VERSION)}, "format_version",
+     f"format version {float(FORMAT_VERSION)} (written by"),
+    ({"format_version": True}, "format_version", "format version True"),
+    ({"purpose_order": 5}, "purpose_order", "must be a list of purpose names, got 5"),
+    ({"steering_bins": "x"}, "steering_bins", "must be a mapping, got str"),
 ])
 def test_malformed_checkpoints_name_the_file_and_key(tiny_run: Path, tmp_path: Path,
                                                      changes: dict, key: str,  # type: ignore[type-arg]
@@ -126,6 +148,10 @@ def test_malformed_checkpoints_name_the_file_and_key(tiny_run: Path, tmp_path: P
     with pytest.raises(CheckpointError) as err:
         model_from_checkpoint(load_checkpoint(bad), str(bad))
     assert err.value.key == key and reason in str(err.value), str(err.value)
+    with pytest.raises(CheckpointError) as err:  # the predictor (evaluate, collect, drive)
+        load_predictor(bad)
+    assert err.value.file == str(bad) and err.value.key == key
+    assert "\n" not in str(err.value)
 
 
 def test_files_that_are_no_checkpoint(tmp_path: Path) -> None:
@@ -138,3 +164,20 @@ def test_files_that_are_no_checkpoint(tmp_path: Path) -> None:
     torch.save({"model": {}}, junk)
     with pytest.raises(CheckpointError, match=r"junk\.pt: format: not a cildrive checkpoint"):
         load_checkpoint(junk)
+
+
+def test_an_empty_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    empty = tmp_path / "empty.pt"
+    empty.touch()
+    with pytest.raises(CheckpointError, match=r"empty\.pt: empty file \(0 bytes\)"):
+        load_checkpoint(empty)
+    assert main(["export", "--checkpoint", str(empty), "--onnx", str(tmp_path / "m.onnx")]) == 2
+    line = capsys.readouterr().err
+    assert line.count("\n") == 1 and "empty.pt: empty file" in line
+
+
+def test_an_error_without_text_still_says_what_failed(tmp_path: Path) -> None:
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(b"\x80\x02")  # a pickle's first bytes: torch raises EOFError("")
+    with pytest.raises(CheckpointError, match=r"cut\.pt: not a readable checkpoint: EOFError"):
+        load_checkpoint(cut)

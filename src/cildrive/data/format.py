@@ -34,9 +34,7 @@ FRAME_RATE_HZ = 10.0
 STEER_NORM_WHEEL_DEG = FULL_LOCK_WHEEL_DEG  # [deg] full lock: normalised steering 1.0
 MAX_SPAWN_KEY = 4  # spawn-key entries kept per episode; unused entries are -1
 SCENE_NAME_BYTES = 128
-
-
-
+NORM_TOLERANCE = 1e-6  # steering labels may exceed full lock by this share (rounding)
 
 @dataclass(frozen=True)
 class Field:
@@ -91,6 +89,40 @@ SCENE_DTYPE = np.dtype([
     ("name", f"S{SCENE_NAME_BYTES}"),  # the scene's name, UTF-8
     ("sha256", "S64"),  # hex digest of the YAML bytes: a torn scene never counts
 ])
+
+
+def value_problem(name: str, values: np.ndarray) -> tuple[np.ndarray, str] | None:
+    """Where a frame field's values break the format's rules: (mask of the bad ones, why).
+
+    The one table of value rules: the writer refuses such frames and the reader refuses
+    to hand them out. Vectorised; ``None`` when every value is fine.
+    """
+    v = np.asarray(values)
+    if v.dtype.kind == "f":
+        bad = ~np.isfinite(v)
+        if bad.any():
+            return bad, "is NaN or infinite"
+    if name == "purpose":
+        bad = ~np.isin(v, np.arange(len(PURPOSE_ORDER)))
+        why = f"is not a driving-purpose code (0..{len(PURPOSE_ORDER) - 1})"
+    elif name == "crashed":
+        bad, why = ~np.isin(v, (0, 1)), "is not 0 or 1"
+    elif name == "steer_label_wheel_deg":
+        bad = np.abs(v.astype(np.float64)) > STEER_NORM_WHEEL_DEG * (1.0 + NORM_TOLERANCE)
+        why = f"is beyond full lock (+-{STEER_NORM_WHEEL_DEG:g} deg)"
+    elif name == "steer_label_norm":
+        bad, why = np.abs(v.astype(np.float64)) > 1.0 + NORM_TOLERANCE, "is beyond +-1"
+    else:
+        return None
+    return (bad, why) if bad.any() else None
+
+
+def describe_values(values: np.ndarray, bad: np.ndarray, why: str) -> tuple[int, str]:
+    """(index of the first bad value, ``"VALUE why (N of M values)"``) for a message."""
+    first = int(np.flatnonzero(bad)[0])
+    v = np.asarray(values).reshape(-1)[first]
+    shown = f"{float(v):.6g}" if np.asarray(v).dtype.kind == "f" else str(v)
+    return first, f"{shown} {why} ({int(bad.sum())} of {bad.size} values)"
 
 
 def _field_offset(dtype: np.dtype, name: str) -> int:

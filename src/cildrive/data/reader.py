@@ -13,10 +13,13 @@ torch ``DataLoader`` with worker processes can share one.
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import logging
+import math
 import os
+import re
 import struct
 from collections.abc import Sequence
 from pathlib import Path
@@ -27,7 +30,8 @@ import hdf5plugin  # noqa: F401  (registers the LZ4/Zstd/Blosc filters with HDF5
 import numpy as np
 import yaml
 
-from cildrive.core.errors import DatasetError
+from cildrive.core.errors import DatasetError, SceneError
+from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.format import (
     EPISODE_DTYPE,
     FIELD_BY_NAME,
@@ -36,7 +40,9 @@ from cildrive.data.format import (
     OUTCOME_NAMES,
     SCENE_DTYPE,
     SCHEMA_VERSION,
+    describe_values,
     row_crc32,
+    value_problem,
 )
 from cildrive.sim.scene import Scene
 from cildrive.sim.scene_io import scene_from_dict
@@ -73,16 +79,13 @@ def open_h5(path: Path, mode: str = "r", *, lock_held: bool = False) -> tuple[h5
         return _h5(file, mode), True
     except OSError as exc:
         if not any(h in str(exc) for h in _FLAG_HINTS):
-            if "lock" in str(exc):
-                raise DatasetError("is open for writing in another process "
-                                   "(is a collection still running?)", file=file) from None
-            raise DatasetError(f"cannot open: {_reason(exc)}", file=file) from None
+            raise open_error(exc, file) from None
     if mode == "r":
         try:
             return h5py.File(file, "r", swmr=True), False
         except OSError as exc:
             if "not already open for SWMR" not in str(exc):
-                raise DatasetError(f"cannot open: {_reason(exc)}", file=file) from None
+                raise open_error(exc, file) from None
     try:
         fd = lock_file(path) if not lock_held else None
     except PermissionError:
@@ -98,7 +101,30 @@ def open_h5(path: Path, mode: str = "r", *, lock_held: bool = False) -> tuple[h5
     try:
         return _h5(file, mode), False
     except OSError as exc:
-        raise DatasetError(f"cannot open: {_reason(exc)}", file=file) from None
+        raise open_error(exc, file) from None
+
+
+def open_error(exc: OSError, file: str) -> DatasetError:
+    """What HDF5's refusal to open ``file`` means, as one line.
+
+    HDF5's texts are matched by whole phrases: its file lock ("unable to lock file,
+    errno = 11"), a file shorter than its superblock says ("truncated file: eof = N, ...,
+    stored_eof = M"); anything else is reported as corrupt, with HDF5's reason.
+    """
+    text = str(exc)
+    if "unable to lock file" in text:
+        if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK) or "errno = 11," in text:
+            return DatasetError("is open for writing in another process (is a collection "
+                                "still running?)", file=file)
+        return DatasetError(f"cannot be locked on this file system ({_reason(exc)}); "
+                            "HDF5_USE_FILE_LOCKING=FALSE turns HDF5's locking off",
+                            file=file)
+    if "truncated file" in text:
+        m = re.search(r"\beof = (\d+).*\bstored_eof = (\d+)", text)
+        size = f" ({m[1]} of its {m[2]} bytes are there)" if m else ""
+        return DatasetError(f"is truncated{size}: an incomplete copy or download, or a "
+                            "corrupt file", file=file)
+    return DatasetError(f"is corrupt or not readable: {_reason(exc)}", file=file)
 
 
 def _h5(file: str, mode: str) -> h5py.File:
@@ -189,9 +215,12 @@ _SUPERBLOCK_BYTES = 48  # signature .. root object header address, then the chec
 
 
 def _reason(exc: BaseException) -> str:
-    msg = str(exc).strip()
-    for prefix in ("Unable to synchronously open file", "Unable to open file",
-                   "Can't synchronously read data", "Unable to synchronously"):
+    """HDF5's (or h5py's) reason, without its "Unable to open" preamble, on one line."""
+    msg = " ".join((exc.args[0] if isinstance(exc, KeyError) and exc.args
+                    and isinstance(exc.args[0], str) else str(exc)).split())
+    for prefix in ("Unable to synchronously open file", "Unable to synchronously open object",
+                   "Unable to open file", "Can't synchronously read data",
+                   "Unable to synchronously"):
         if msg.startswith(prefix):
             msg = msg[len(prefix):].strip(" ()") or msg
     return msg
@@ -206,6 +235,45 @@ def _json_attr(f: h5py.File, key: str, file: str) -> Any:
         return json.loads(raw.decode() if isinstance(raw, bytes) else str(raw))
     except (ValueError, UnicodeDecodeError) as exc:
         raise DatasetError(f"not valid JSON ({exc})", file=file, key=key) from None
+
+
+def _json_object(f: h5py.File, key: str, file: str) -> dict[str, Any]:
+    value = _json_attr(f, key, file)
+    if not isinstance(value, dict):
+        raise DatasetError(f"must be a JSON object, got {type(value).__name__}", file=file,
+                           key=key)
+    return value
+
+
+def _checked_file_attrs(attrs: dict[str, Any], file: str
+                        ) -> tuple[tuple[int, int, int], tuple[str, ...]]:
+    """The image shape and purpose order of ``file_json``, and its other values' types."""
+    shape = attrs.get("image_shape")
+    if not (isinstance(shape, list) and len(shape) == 3 and shape[2] == 3
+            and all(type(v) is int and v >= 1 for v in shape)):
+        raise DatasetError(f"must be [height, width, 3], got {_excerpt(shape)}", file=file,
+                           key="file_json.image_shape")
+    order = attrs.get("purpose_order")
+    if order != list(PURPOSE_ORDER):
+        raise DatasetError(f"{_excerpt(order)} is not this cildrive's purpose order "
+                           f"{list(PURPOSE_ORDER)}", file=file, key="file_json.purpose_order")
+    rate = attrs.get("frame_rate_hz")
+    if not (isinstance(rate, int | float) and not isinstance(rate, bool)
+            and math.isfinite(rate) and rate > 0):
+        raise DatasetError(f"must be a positive number, got {_excerpt(rate)}", file=file,
+                           key="file_json.frame_rate_hz")
+    if not isinstance(attrs.get("compression"), str):
+        raise DatasetError(f"must be a name, got {_excerpt(attrs.get('compression'))}",
+                           file=file, key="file_json.compression")
+    if not isinstance(attrs.get("history", []), list):
+        raise DatasetError("must be a list", file=file, key="file_json.history")
+    return (shape[0], shape[1], shape[2]), tuple(order)
+
+
+def _excerpt(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` cut to ``limit`` characters, so that a message stays one short line."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 class Dataset:
@@ -238,16 +306,18 @@ class Dataset:
         if fmt != FORMAT_NAME:
             raise DatasetError(f"not a cildrive dataset (format is {fmt!r}, expected "
                                f"{FORMAT_NAME!r})", file=file, key="format")
-        version = int(f.attrs.get("schema_version", -1))
+        raw = f.attrs.get("schema_version", -1)
+        shown = raw.item() if isinstance(raw, np.generic) else raw
+        version = int(shown) if np.ndim(raw) == 0 and np.asarray(raw).dtype.kind in "iu" \
+            else -1
         if not 1 <= version <= SCHEMA_VERSION:
-            raise DatasetError(f"schema version {version} is not one this cildrive reads "
-                               f"(1..{SCHEMA_VERSION}); upgrade cildrive", file=file,
-                               key="schema_version")
+            raise DatasetError(f"schema version {_excerpt(shown)} is not one this "
+                               f"cildrive reads (1..{SCHEMA_VERSION}); upgrade cildrive",
+                               file=file, key="schema_version")
         self.schema_version = version
-        self.metadata: dict[str, Any] = _json_attr(f, "metadata_json", file)
-        self.attrs: dict[str, Any] = _json_attr(f, "file_json", file)
-        self.image_shape = tuple(int(v) for v in self.attrs["image_shape"])
-        self.purpose_order: tuple[str, ...] = tuple(self.attrs["purpose_order"])
+        self.metadata: dict[str, Any] = _json_object(f, "metadata_json", file)
+        self.attrs: dict[str, Any] = _json_object(f, "file_json", file)
+        self.image_shape, self.purpose_order = _checked_file_attrs(self.attrs, file)
         extents = {}
         for fld in FRAME_FIELDS:
             key = f"frames/{fld.name}"
@@ -282,6 +352,11 @@ class Dataset:
             if table[i]["offset"] + table[i]["length"] > size:
                 raise DatasetError("points past the end of scenes/yaml_bytes", file=file,
                                    key=f"scenes/table[{i}]")
+            try:
+                bytes(table[i]["name"]).decode()
+            except UnicodeDecodeError:
+                raise DatasetError("the scene's name is not UTF-8: the file is corrupt",
+                                   file=file, key=f"scenes/table[{i}].name") from None
         return table[:n]
 
     @staticmethod
@@ -313,7 +388,26 @@ class Dataset:
                 raise DatasetError(f"scene_index {row['scene_index']} is not a stored scene",
                                    file=file, key=f"episodes[{i}]")
             n += 1
+        self._check_episode_values(rows[:n], file)
         return rows[:n]
+
+    @staticmethod
+    def _check_episode_values(rows: np.ndarray, file: str) -> None:
+        """The committed rows' codes and numbers (a row's checksum does not vouch for them)."""
+        checks = (
+            ("outcome", ~np.isin(rows["outcome"], np.arange(len(OUTCOME_NAMES))),
+             "is not an outcome code (" + ", ".join(
+                 f"{i} {name}" for i, name in enumerate(OUTCOME_NAMES)) + ")"),
+            ("noise", ~np.isin(rows["noise"], (0, 1)), "is not 0 or 1"),
+            ("route_length_m", ~(np.isfinite(rows["route_length_m"])
+                                 & (rows["route_length_m"] >= 0)),
+             "is not a finite length >= 0"),
+        )
+        for name, bad, why in checks:
+            if bad.any():
+                i = int(np.flatnonzero(bad)[0])
+                raise DatasetError(f"{_excerpt(rows[name][i].item())} {why}", file=file,
+                                   key=f"episodes[{i}].{name}")
 
     @property
     def _file(self) -> h5py.File:
@@ -353,9 +447,9 @@ class Dataset:
     def _read(self, name: str, sel: Any) -> np.ndarray:
         try:
             return self._file[f"frames/{name}"][sel]
-        except (OSError, ValueError) as exc:
-            raise DatasetError(f"cannot read: {_reason(exc)}", file=str(self.path),
-                               key=f"frames/{name}") from None
+        except (OSError, ValueError, KeyError) as exc:
+            raise DatasetError(f"cannot read (the file is corrupt?): {_reason(exc)}",
+                               file=str(self.path), key=f"frames/{name}") from None
 
     def _episode_range(self, episode: int) -> slice:
         if not -self.num_episodes <= episode < self.num_episodes:
@@ -375,7 +469,27 @@ class Dataset:
 
     def _column(self, name: str, sel: slice) -> np.ndarray:
         out = self._read(name, sel)
+        self._check_values(name, out, sel.start or 0)
         return out.astype(bool) if name == "crashed" else out
+
+    def _check_values(self, name: str, values: np.ndarray, first: int) -> None:
+        """Refuse frames ``first ..`` of field ``name`` whose values break the format."""
+        problem = value_problem(name, values)
+        if problem is None and name in ("episode_index", "frame_index"):
+            # each frame must name its own episode, and count from 0 within it
+            index = np.arange(first, first + len(values))
+            ep = np.searchsorted(self.episodes["start"], index, side="right") - 1
+            want = ep if name == "episode_index" else index - self.episodes["start"][ep]
+            bad = values != want
+            if bad.any():
+                problem = bad, "does not match the episodes table"
+        if problem is None:
+            return
+        at, what = describe_values(values, *problem)
+        frame = first + at
+        e = int(np.searchsorted(self.episodes["start"], frame, side="right")) - 1
+        raise DatasetError(f"episode {e}, frame {frame - int(self.episodes['start'][e])}: "
+                           f"{what}", file=str(self.path), key=f"frames/{name}")
 
     def _fields(self, fields: Sequence[str] | None) -> list[str]:
         names = list(fields) if fields is not None else [f.name for f in FRAME_FIELDS]
@@ -458,8 +572,13 @@ class Dataset:
 
     def scene(self, index: int) -> Scene:
         """The embedded scene, re-created (and validated) from its YAML text."""
-        return scene_from_dict(yaml.safe_load(self.scene_yaml(index)),
-                               file=f"{self.path}:scenes[{index}]")
+        where = f"{self.path}:scenes[{index}]"
+        try:
+            raw = yaml.safe_load(self.scene_yaml(index))
+        except (yaml.YAMLError, UnicodeDecodeError) as exc:
+            raise SceneError(f"not valid YAML: {' '.join(str(exc).split())[:200]}",
+                             file=where) from None
+        return scene_from_dict(raw, file=where)
 
 
 def open_dataset(path: str | os.PathLike[str]) -> Dataset:

@@ -57,9 +57,11 @@ from cildrive.data.format import (
     EpisodeBuffer,
     EpisodeData,
     compression_options,
+    describe_values,
     first_difference,
     parse_outcome,
     row_crc32,
+    value_problem,
 )
 from cildrive.data.reader import Dataset, lock_file
 from cildrive.sim.scene_io import scene_to_yaml
@@ -67,7 +69,6 @@ from cildrive.sim.scene_io import scene_to_yaml
 log = logging.getLogger(__name__)
 
 RESUME_KEYS = ("configs", "seeds")  # metadata that must match for --resume and merging
-NORM_TOLERANCE = 1e-6
 
 
 class WriteMode(enum.StrEnum):
@@ -337,21 +338,27 @@ class DatasetWriter:
             if arr.shape != (n,):
                 raise DatasetError(f"expected shape ({n},), got {arr.shape}", file=file,
                                    key=f"frames/{name}")
-            if arr.dtype.kind == "f" and not np.isfinite(arr).all():
-                raise DatasetError("holds NaN or inf", file=file, key=f"frames/{name}")
-            out[name] = arr.astype(FIELD_BY_NAME[name].dtype)
-        if not np.isin(out["purpose"], np.arange(len(PURPOSE_ORDER))).all():
-            raise DatasetError(f"values outside 0..{len(PURPOSE_ORDER) - 1}", file=file,
-                               key="frames/purpose")
-        if not np.isin(out["crashed"], (0, 1)).all():
-            raise DatasetError("values other than 0 and 1", file=file, key="frames/crashed")
+            self._check_values(name, arr)
+            try:
+                with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+                    stored = arr.astype(FIELD_BY_NAME[name].dtype)
+            except (TypeError, ValueError):
+                raise DatasetError(f"{arr.dtype} values are not {FIELD_BY_NAME[name].dtype}",
+                                   file=file, key=f"frames/{name}") from None
+            self._check_values(name, stored)  # as stored too: no wrap-around, no overflow
+            out[name] = stored
         norm = out["steer_label_wheel_deg"].astype(np.float64) / STEER_NORM_WHEEL_DEG
-        if np.abs(norm).max() > 1.0 + NORM_TOLERANCE:
-            raise DatasetError(f"beyond +-{STEER_NORM_WHEEL_DEG:g} deg (max "
-                               f"{np.abs(out['steer_label_wheel_deg']).max():.2f})", file=file,
-                               key="frames/steer_label_wheel_deg")
         out["steer_label_norm"] = np.clip(norm, -1.0, 1.0).astype(np.float32)
         return out
+
+    def _check_values(self, name: str, values: np.ndarray) -> None:
+        if values.dtype.kind not in "biuf":
+            raise DatasetError(f"{values.dtype} values are not numbers", file=str(self.path),
+                               key=f"frames/{name}")
+        problem = value_problem(name, values)
+        if problem is not None:
+            at, what = describe_values(values, *problem)
+            raise DatasetError(f"frame {at}: {what}", file=str(self.path), key=f"frames/{name}")
 
     def _row(self, ep: EpisodeData, start: int, length: int, scene_index: int) -> np.ndarray:
         file = str(self.path)

@@ -32,7 +32,7 @@ from cildrive.core.provenance import code_version
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.config import ModelConfig, Precision
-from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
+from cildrive.policy.network import BRANCH_OF_PURPOSE, NUM_BRANCHES, BranchedPolicy
 
 FORMAT = "cildrive-checkpoint"
 FORMAT_VERSION = 1
@@ -52,37 +52,77 @@ def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path
 
 def load_checkpoint(path: str | os.PathLike[str],
                     map_location: str | torch.device = "cpu") -> dict[str, Any]:
-    """A checkpoint's dict, checked for format, version and purpose mapping."""
+    """A checkpoint's dict, checked for format, version, types and purpose mapping."""
     path = Path(path)
     file = str(path)
     if not path.is_file():
         raise CheckpointError("no such file", file=file)
+    if path.stat().st_size == 0:
+        raise CheckpointError("empty file (0 bytes): not a checkpoint", file=file)
     try:
         ck = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as exc:  # pickle, zip and torch errors alike
-        raise CheckpointError(f"not a readable checkpoint: {str(exc).splitlines()[0]}",
+        raise CheckpointError(f"not a readable checkpoint: {_first_line(exc)}",
                               file=file) from None
     if not isinstance(ck, dict) or ck.get("format") != FORMAT:
         raise CheckpointError(f"not a cildrive checkpoint (no format {FORMAT!r})", file=file,
                               key="format")
     version = ck.get("format_version")
-    if version != FORMAT_VERSION:
+    if type(version) is not int or version != FORMAT_VERSION:
         made = ck.get("code_version")
         if not isinstance(made, dict):
             made = {}
         made_by = made.get("version", made.get("cildrive", "?"))
-        raise CheckpointError(f"checkpoint format version {version} (written by cildrive "
-                              f"{made_by}); this cildrive reads version {FORMAT_VERSION}",
-                              file=file, key="format_version")
+        raise CheckpointError(f"checkpoint format version {_excerpt(version)} (written by "
+                              f"cildrive {_excerpt(made_by, quote=False)}); this cildrive "
+                              f"reads version {FORMAT_VERSION} (an integer)", file=file,
+                              key="format_version")
     for key in ("config", "model", "steering_bins", "branch_of_purpose", "purpose_order"):
         if key not in ck:
             raise CheckpointError("missing", file=file, key=key)
-    unknown = set(ck["branch_of_purpose"]) - set(PURPOSE_ORDER)
-    if unknown or set(ck["purpose_order"]) != set(PURPOSE_ORDER):
-        raise CheckpointError(f"driving purposes {ck['purpose_order']} do not match this "
-                              f"cildrive's {list(PURPOSE_ORDER)}", file=file,
-                              key="purpose_order")
+    _check_contents(ck, file)
     return ck
+
+
+def _check_contents(ck: dict[str, Any], file: str) -> None:
+    """The types and ranges of what a checkpoint holds, each refused with its key."""
+    for key in ("config", "model", "steering_bins", "branch_of_purpose"):
+        if not isinstance(ck[key], dict):
+            raise CheckpointError(f"must be a mapping, got {type(ck[key]).__name__}",
+                                  file=file, key=key)
+    bad = next((k for k, v in ck["model"].items()
+                if not (isinstance(k, str) and isinstance(v, torch.Tensor))), None)
+    if bad is not None:
+        raise CheckpointError(f"not a state dict (entry {_excerpt(bad)} is "
+                              f"{type(ck['model'][bad]).__name__}, not a tensor)",
+                              file=file, key="model")
+    order = ck["purpose_order"]
+    if not isinstance(order, list | tuple) or not all(isinstance(p, str) for p in order):
+        raise CheckpointError(f"must be a list of purpose names, got {_excerpt(order)}",
+                              file=file, key="purpose_order")
+    mapping = ck["branch_of_purpose"]
+    for key, names in (("purpose_order", list(order)), ("branch_of_purpose", list(mapping))):
+        if set(names) != set(PURPOSE_ORDER):
+            raise CheckpointError(f"driving purposes {_excerpt(names)} do not match this "
+                                  f"cildrive's {list(PURPOSE_ORDER)}", file=file, key=key)
+    for name in PURPOSE_ORDER:
+        branch = mapping[name]
+        if type(branch) is not int or not 0 <= branch < NUM_BRANCHES:
+            raise CheckpointError(f"branch {_excerpt(branch)} is not one of the network's "
+                                  f"branches (an integer in 0..{NUM_BRANCHES - 1})", file=file,
+                                  key=f"branch_of_purpose.{name}")
+
+
+def _first_line(exc: BaseException) -> str:
+    """The first line of an exception's text, or its type where it has none."""
+    lines = str(exc).strip().splitlines()
+    return _excerpt(lines[0], quote=False) if lines else type(exc).__name__
+
+
+def _excerpt(value: Any, limit: int = 60, *, quote: bool = True) -> str:
+    """``repr(value)`` (or ``str``), cut to ``limit`` characters: messages stay one short line."""
+    text = repr(value) if quote else str(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def checkpoint_model_config(ck: dict[str, Any], file: str = "<checkpoint>"
@@ -111,8 +151,8 @@ def model_from_checkpoint(ck: dict[str, Any], file: str = "<checkpoint>"
     model = BranchedPolicy(cfg)
     try:
         model.load_state_dict(ck["model"])
-    except RuntimeError as exc:
-        raise CheckpointError(f"weights do not fit the network: {str(exc).splitlines()[0]}",
+    except (RuntimeError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"weights do not fit the network: {_first_line(exc)}",
                               file=file, key="model") from None
     model.eval()
     bins = SteeringBins(num_classes=cfg.num_classes,
