@@ -206,11 +206,33 @@ def test_force_replaces_whole_and_a_failed_force_leaves_the_old_file(tmp_path: P
     assert [p.name for p in tmp_path.iterdir()] == ["d.h5"]  # and left no temporary file
     with DatasetWriter(path, metadata=META, image_shape=SHAPE, mode="force",
                        scenes=[narrow_track()]) as w:
-        with Dataset(path) as ds:  # in place at once: a valid, empty new dataset
-            assert ds.num_episodes == 0
+        assert path.read_bytes() == before  # the old file stays until the first episode
         w.write_episode(_ep(5))
+        with Dataset(path) as ds:  # then the new one is in place, crash-safe, resumable
+            assert ds.completed_runs() == {5}
+        w.write_episode(_ep(6))
     with Dataset(path) as ds:
-        assert ds.completed_runs() == {5}
+        assert ds.completed_runs() == {5, 6}
+    assert [p.name for p in tmp_path.iterdir()] == ["d.h5"]
+
+
+def test_a_force_that_fails_before_its_first_episode_keeps_the_old_file(
+        tmp_path: Path) -> None:
+    path = _write(tmp_path / "d.h5", [0, 1])
+    before = path.read_bytes()
+    with pytest.raises(RuntimeError, match="the driving failed"):
+        with DatasetWriter(path, metadata=META, image_shape=SHAPE, mode="force",
+                           scenes=[narrow_track()]):
+            raise RuntimeError("the driving failed")  # e.g. a bad seed, found late
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["d.h5"]  # no temporary file left
+    with pytest.raises(DatasetError, match="exists; pass --force"):  # and it is still guarded
+        DatasetWriter(path, metadata=META, image_shape=SHAPE)
+    # a replacement that closes without error and without episodes is the user's request
+    DatasetWriter(path, metadata=META, image_shape=SHAPE, mode="force",
+                  scenes=[narrow_track()]).close()
+    with Dataset(path) as ds:
+        assert ds.num_episodes == 0
 
 
 def test_resume_continues_and_equals_an_uninterrupted_file(tmp_path: Path) -> None:

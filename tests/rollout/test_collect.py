@@ -68,6 +68,43 @@ def test_existing_output_is_kept_without_force(tmp_path: Path, capsys) -> None: 
     assert out.read_bytes() == b"precious"
 
 
+@pytest.mark.parametrize(("extra", "reason"), [
+    (["--seed", "-1"], "--seed: must be >= 0, got -1"),
+    (["--scene", "no_such_scene.yaml"], "no_such_scene"),
+    (["--checkpoint", "no_such.pt"], "no_such.pt"),
+])
+def test_a_failed_force_leaves_the_old_dataset_as_it_was(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str],
+        reason: str) -> None:
+    out = tmp_path / "a.h5"
+    assert collect(out, episodes=1) == 0
+    before = out.read_bytes()
+    capsys.readouterr()
+    assert collect(out, "--force", *extra, episodes=1) == 2
+    err = capsys.readouterr().err
+    assert reason in err and err.count("\n") == 1, err
+    assert out.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["a.h5"]
+
+
+def test_a_force_that_fails_while_driving_keeps_the_old_dataset(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from cildrive.rollout import collect as collect_module
+
+    out = tmp_path / "a.h5"
+    assert collect(out, episodes=1) == 0
+    before = out.read_bytes()
+
+    def fail(*_args: object, **_kw: object) -> None:
+        raise RuntimeError("the renderer died")
+
+    monkeypatch.setattr(collect_module, "run_episodes", fail)
+    with pytest.raises(RuntimeError, match="the renderer died"):
+        collect(out, "--force", episodes=1)
+    assert out.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["a.h5"]
+
+
 @pytest.mark.slow
 def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None:
     ref = tmp_path / "ref.h5"

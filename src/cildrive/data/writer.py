@@ -11,8 +11,10 @@ or not at all. Measurements and the alternatives tried are in ``docs/dataset.md`
 
 Modes: ``create`` refuses an existing path; ``force`` replaces it; ``resume`` continues
 it (after checking that the request matches the file). A new file is built under a
-temporary name and moved into place before the first episode, so the path only ever
-holds a whole old file or a valid new one.
+temporary name and moved into place whole, so the path only ever holds a whole old file
+or a valid new one: with ``create`` (and ``resume``) at once, with ``force`` when its
+first episode is committed (or when the writer closes without an error): a forced
+collection that fails before it has recorded anything leaves the old file as it was.
 
 Merging worker shards is in :mod:`cildrive.data.shards`; synthetic episodes and the
 writer benchmark in :mod:`cildrive.data.synthetic`.
@@ -135,31 +137,39 @@ class DatasetWriter:
         self.durable = durable
         self._f: h5py.File | None = None
         self._fd: int | None = None
+        # force: the new file waits under this name, the old one's lock held, until the
+        # first episode is committed (see the module docstring)
+        self._pending: Path | None = None
+        self._old_lock: int | None = None
         if not self.path.parent.is_dir():
             raise DatasetError(f"the folder {self.path.parent} does not exist", file=str(path))
         exists = self.path.exists() or self.path.is_symlink()
         if self.mode is WriteMode.CREATE and exists:
             raise DatasetError("exists; pass --force to replace it or --resume to continue it",
                                file=str(self.path))
-        old_lock = lock_file(self.path) if exists and self.path.is_file() else None
+        self._old_lock = lock_file(self.path) if exists and self.path.is_file() else None
         try:
             if self.mode is WriteMode.RESUME and exists:
                 self._resume(list(scenes), compression)
             else:
-                self._create(compression, list(scenes), replace=exists)
-            self._fd = lock_file(self.path)  # held until close(): one writer per file
+                self._create(compression, list(scenes), replace=exists,
+                             defer=self.mode is WriteMode.FORCE and exists)
+            # held until close(): one writer per file (the lock follows a renamed file)
+            self._fd = lock_file(self._pending or self.path)
         except BaseException:
-            self.close()
+            self._abandon()
             raise
-        finally:
-            if old_lock is not None:
-                os.close(old_lock)
+        if self._pending is None:
+            self._release_old_lock()
 
     # ------------------------------------------------------------------ creating
     def _create(self, compression: str, scenes: list[Any], *, replace: bool,
                 file_attrs: Mapping[str, Any] | None = None,
-                fill: Any = None) -> None:
-        """Build the file under a temporary name, start SWMR, move it into place."""
+                fill: Any = None, defer: bool = False) -> None:
+        """Build the file under a temporary name, start SWMR, move it into place.
+
+        ``defer``: leave it under the temporary name (``_pending``) for :meth:`_publish`.
+        """
         tmp = _tmp_path(self.path)
         image_opts = compression_options(compression)
         f = h5py.File(tmp, "w", libver="latest")
@@ -202,7 +212,9 @@ class DatasetWriter:
                 self.add_scene(sc)
             f.swmr_mode = True
             f.flush()
-            if replace:
+            if defer:
+                self._pending = tmp
+            elif replace:
                 try:
                     os.replace(tmp, self.path)
                 except OSError as exc:
@@ -412,7 +424,34 @@ class DatasetWriter:
             raise
         self.num_frames, self.num_episodes = n0 + length, e + 1
         self._runs.add(int(ep.run_id))
+        self._publish()
         return e
+
+    def _publish(self) -> None:
+        """Move a forced replacement into place (once it holds an episode, or at close)."""
+        if self._pending is None:
+            return
+        try:
+            os.replace(self._pending, self.path)
+        except OSError as exc:
+            raise DatasetError(f"cannot replace it: {exc.strerror}", file=str(self.path)
+                               ) from None
+        self._pending = None
+        self._release_old_lock()
+
+    def _release_old_lock(self) -> None:
+        if self._old_lock is not None:
+            os.close(self._old_lock)
+            self._old_lock = None
+
+    def _abandon(self) -> None:
+        """Close after a failure: a forced replacement not yet in place is dropped."""
+        pending, self._pending = self._pending, None
+        self.close()
+        if pending is not None:
+            pending.unlink(missing_ok=True)
+            log.info("%s: kept the old file (the replacement failed before its first "
+                     "episode)", self.path)
 
     def _rollback(self, frames: int, episodes: int) -> None:
         try:
@@ -467,18 +506,26 @@ class DatasetWriter:
         return self._f
 
     def close(self) -> None:
-        if self._f is not None:
-            self._f.close()
-            self._f = None
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+        """Close the file; a forced replacement still waiting goes into place now."""
+        try:
+            if self._f is not None:
+                self._f.close()
+                self._f = None
+            self._publish()
+        finally:
+            if self._fd is not None:
+                os.close(self._fd)
+                self._fd = None
+            self._release_old_lock()
 
     def __enter__(self) -> DatasetWriter:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self._abandon()
 
 
 class RolloutRecorder:

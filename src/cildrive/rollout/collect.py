@@ -32,6 +32,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from cildrive.core.checks import integer
 from cildrive.core.errors import CildriveError
 from cildrive.data.reader import Dataset
 from cildrive.data.writer import DatasetWriter, RolloutRecorder
@@ -78,6 +79,8 @@ class CollectRequest:
     def __post_init__(self) -> None:
         if not self.scenes:
             raise CildriveError("collect: give at least one --scene")
+        # the whole request is checked before the output is touched (docs/dataset.md)
+        integer(self.seed, "collect: --seed", low=0, error=CildriveError)  # SeedSequence's
         if self.episodes < 1 or self.workers < 1 or self.batch_size < 1:
             raise CildriveError("collect: --episodes, --workers and --batch-size must be >= 1")
         if self.noise_probability is not None and not 0 <= self.noise_probability <= 1:
