@@ -54,7 +54,14 @@ def read_yaml_mapping(path: str | os.PathLike[str]) -> dict[str, Any]:
     except OSError as exc:
         raise ConfigError(f"{file}: cannot read: {exc.strerror or exc}") from None
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{file}: not valid YAML: {exc}") from None
+        # PyYAML's text spans several lines (context, a source excerpt, a caret): one line
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        what = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        context = getattr(exc, "context", None)
+        if context:
+            what = f"{what} ({' '.join(str(context).split())})"
+        raise ConfigError(f"{file}: not valid YAML{where}: {what[:200]}") from None
     if raw is None:
         return {}
     if not isinstance(raw, dict):

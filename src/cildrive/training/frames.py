@@ -10,6 +10,7 @@ neighbours 100 ms apart would leak into training).
 
 from __future__ import annotations
 
+import hashlib
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -20,7 +21,7 @@ import torch
 from tqdm import tqdm
 
 from cildrive.core.errors import DatasetError
-from cildrive.data.reader import open_dataset
+from cildrive.data.reader import Dataset, open_dataset
 from cildrive.policy.preprocess import resize_images
 
 CHUNK_FRAMES = 512  # images read and resized at a time
@@ -49,9 +50,59 @@ class FrameTable:
 def load_frames(paths: Sequence[str | os.PathLike[str]], input_hw: tuple[int, int], *,
                 max_memory_gb: float = 16.0, progress: bool = True) -> FrameTable:
     """Load and resize every committed frame of ``paths`` (see the module docstring)."""
+    datasets = _open_distinct(paths)
+    try:
+        return _load(datasets, input_hw, max_memory_gb, progress)
+    finally:
+        for d in datasets:
+            d.close()
+
+
+def _open_distinct(paths: Sequence[str | os.PathLike[str]]) -> list[Dataset]:
+    """The datasets of ``paths``, each file once (the same episodes must not land in both
+    the training and the validation split)."""
     if not paths:
         raise DatasetError("no dataset given", key="--data")
-    datasets = [open_dataset(p) for p in paths]
+    seen: dict[tuple[int, int], str] = {}
+    for p in paths:
+        try:
+            st = os.stat(p)
+        except OSError:
+            continue  # open_dataset says what is wrong with it
+        if (st.st_dev, st.st_ino) in seen:
+            raise DatasetError(f"given twice to --data (also as {seen[st.st_dev, st.st_ino]})",
+                               file=str(p), key="--data")
+        seen[st.st_dev, st.st_ino] = str(p)
+    datasets: list[Dataset] = []
+    try:
+        for p in paths:
+            datasets.append(open_dataset(p))
+    except BaseException:
+        for d in datasets:
+            d.close()
+        raise
+    return datasets
+
+
+def source_of(d: Dataset) -> dict[str, Any]:
+    """What identifies one dataset of a run (``data_report.json``'s ``sources``)."""
+    return {"path": str(d.path), "frames": d.num_frames, "episodes": d.num_episodes,
+            "scenes": d.scene_names,
+            "episodes_sha256": hashlib.sha256(d.episodes.tobytes()).hexdigest()}
+
+
+def describe_sources(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
+    """:func:`source_of` each dataset, without loading frames (to check a resumed run)."""
+    datasets = _open_distinct(paths)
+    try:
+        return [source_of(d) for d in datasets]
+    finally:
+        for d in datasets:
+            d.close()
+
+
+def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: float,
+          progress: bool) -> FrameTable:
     total = sum(d.num_frames for d in datasets)
     h, w = input_hw
     need_gb = total * 3 * h * w / 1e9
@@ -78,11 +129,9 @@ def load_frames(paths: Sequence[str | os.PathLike[str]], input_hw: tuple[int, in
             cols["steer"].append(d.field("steer_label_wheel_deg").astype(np.float32))
             cols["speed"].append(d.field("speed_mps").astype(np.float32))
             cols["ep"].append(d.field("episode_index").astype(np.int64) + ep_base)
-            sources.append({"path": str(d.path), "frames": d.num_frames,
-                            "episodes": d.num_episodes, "scenes": d.scene_names})
+            sources.append(source_of(d))
             at += d.num_frames
             ep_base += d.num_episodes
-            d.close()
     camera = next(iter(shapes))
     return FrameTable(images=images, purpose=np.concatenate(cols["purpose"]),
                       steer_wheel_deg=np.concatenate(cols["steer"]),

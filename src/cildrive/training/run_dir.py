@@ -39,11 +39,13 @@ class RunFiles:
         self.csv = out / "metrics.csv"
         self._tb: Any = None
         self._columns: list[str] | None = None
+        self._new_run = self._made_folder = self._saved = False
 
-    def claim(self, *, force: bool) -> None:
-        """Make the folder, refusing one that holds a run unless ``force``."""
+    def check(self, *, force: bool) -> list[str]:
+        """The run files already in the folder; refuses them unless ``force``. Touches
+        nothing: a request is checked whole (its data too) before :meth:`claim`."""
         if not self.rank0:
-            return
+            return []
         if self.out.exists() and not self.out.is_dir():
             raise ConfigError(f"--out: {self.out} exists and is not a folder")
         held = [n for n in RUN_FILES if (self.out / n).exists()]
@@ -51,11 +53,35 @@ class RunFiles:
         if held and not force:
             raise ConfigError(f"--out: {self.out} already holds a training run ({held[0]}); "
                               f"pass --resume to go on or --force to replace it")
+        return held
+
+    def claim(self, *, force: bool) -> None:
+        """Make the folder, replacing the run in it with ``force`` (see :meth:`check`)."""
+        held = self.check(force=force)
+        if not self.rank0:
+            return
         for name in held:
             (self.out / name).unlink()
         if force and (self.out / "tensorboard").exists():
             shutil.rmtree(self.out / "tensorboard")
+        self._made_folder = not self.out.exists()
+        self._new_run = True
         self.out.mkdir(parents=True, exist_ok=True)
+
+    def abandon(self) -> None:
+        """After a failed new run that saved no epoch: remove what it wrote, and the folder
+        if it made it, so that no empty or half-made run is left behind."""
+        if not (self.rank0 and self._new_run) or self._saved:
+            return
+        self.close()
+        for name in RUN_FILES:
+            (self.out / name).unlink(missing_ok=True)
+        shutil.rmtree(self.out / "tensorboard", ignore_errors=True)
+        if self._made_folder:
+            try:
+                self.out.rmdir()  # only if nothing else is in it
+            except OSError:
+                log.warning("%s: left the folder (it holds other files)", self.out)
 
     def write_json(self, name: str, value: Any) -> Path:
         path = self.out / name
@@ -69,6 +95,7 @@ class RunFiles:
 
     def save_epoch(self, state: dict[str, Any], epoch: int, is_best: bool) -> None:
         save_checkpoint(self.last, state)
+        self._saved = True
         weights = {k: v for k, v in state.items()
                    if k not in ("optimizer", "scheduler")}
         save_checkpoint(self.out / f"epoch_{epoch + 1:03d}.pt", weights)
@@ -125,3 +152,4 @@ class RunFiles:
     def close(self) -> None:
         if self._tb:
             self._tb.close()
+            self._tb = None

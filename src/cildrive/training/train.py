@@ -19,6 +19,7 @@ validates and writes.
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
@@ -35,7 +36,7 @@ import torch.nn.functional as F
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from cildrive.core.errors import CheckpointError, ConfigError
+from cildrive.core.errors import CheckpointError, ConfigError, DatasetError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import load_checkpoint
@@ -43,7 +44,7 @@ from cildrive.policy.device import autocast, autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
 from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
-from cildrive.training.frames import FrameTable, load_frames, split_episodes
+from cildrive.training.frames import FrameTable, describe_sources, load_frames, split_episodes
 from cildrive.training.run_dir import RunFiles
 
 log = logging.getLogger(__name__)
@@ -226,10 +227,12 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
             raise ConfigError(f"--resume: {files.last} was trained with another config; "
                               f"resume without --config/--set (or with the same one)")
         config, start_epoch = stored, int(ck["epoch"])
+        _check_same_data(out, data)
     elif config is None:
         raise ConfigError("--config: needed unless --resume")
     else:
-        files.claim(force=force)
+        files.check(force=force)  # refuse a used folder at once, but replace it only
+        # once the data is loaded and checked: a bad request never costs the old run
     if epochs is not None:
         config = load_config(to_plain(config), [f"optim.epochs={int(epochs)}"])
     cfg = config
@@ -245,6 +248,21 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
                          progress=progress and dist.rank == 0)
     train_eps, val_eps = split_episodes(frames.num_episodes, cfg.data.val_fraction,
                                         cfg.train.seed)
+    if ck is None:
+        files.claim(force=force)
+    try:
+        return _train(frames, train_eps, val_eps, cfg, files, dist, device, bins, ck,
+                      start_epoch, progress, say)
+    except BaseException:
+        files.abandon()  # a new run that saved no epoch leaves nothing behind
+        raise
+
+
+def _train(frames: FrameTable, train_eps: np.ndarray, val_eps: np.ndarray, cfg: TrainConfig,
+           files: RunFiles, dist: _Distributed, device: torch.device, bins: SteeringBins,
+           ck: dict[str, Any] | None, start_epoch: int, progress: bool,
+           say: Callable[[str], None]) -> TrainResult:
+    """The loop of :func:`train`, once the data is loaded and the run folder claimed."""
     train_idx = np.flatnonzero(np.isin(frames.episode, train_eps))
     val_idx = np.flatnonzero(np.isin(frames.episode, val_eps))
     report = data_report(frames, train_idx, val_idx, bins)
@@ -307,7 +325,7 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
     if not files.best.exists() and dist.rank == 0:
         raise CheckpointError("no epoch was trained (the run had already finished?)",
                               file=str(files.last))
-    return TrainResult(out, files.best, files.last, history)
+    return TrainResult(files.out, files.best, files.last, history)
 
 
 def _run_epoch(stepper: Stepper, frames: FrameTable, train_idx: np.ndarray,
@@ -365,7 +383,37 @@ def _resume_state(last: Path) -> dict[str, Any]:
         if key not in ck:
             raise CheckpointError("missing (not a resumable checkpoint)", file=str(last),
                                   key=key)
+    for key in ("optimizer", "scheduler"):
+        if not isinstance(ck[key], dict):
+            raise CheckpointError(f"must be a mapping, got {type(ck[key]).__name__}",
+                                  file=str(last), key=key)
+    if type(ck["epoch"]) is not int or ck["epoch"] < 0:
+        raise CheckpointError(f"must be a count of epochs, got {ck['epoch']!r:.40}",
+                              file=str(last), key="epoch")
     return ck
+
+
+def _check_same_data(out: Path, data: Sequence[str | os.PathLike[str]]) -> None:
+    """Refuse to resume a run on other data than it was started with (its
+    ``data_report.json`` names the datasets and a digest of their episodes)."""
+    report = out / "data_report.json"
+    try:
+        stored = json.loads(report.read_text(encoding="utf-8"))["sources"]
+        was = [(s["path"], s.get("episodes_sha256"), s["frames"]) for s in stored]
+    except (OSError, ValueError, KeyError, TypeError):
+        log.warning("%s: unreadable; cannot check that --data is what the run was "
+                    "started with", report)
+        return
+    now = [(s["path"], s["episodes_sha256"], s["frames"]) for s in describe_sources(data)]
+    same = len(was) == len(now) and all(
+        (a[1] == b[1]) if a[1] else (a[2] == b[2] and Path(a[0]).name == Path(b[0]).name)
+        for a, b in zip(was, now, strict=False))
+    if not same:
+        def names(items: list[tuple[str, Any, int]]) -> str:
+            return ", ".join(f"{p} ({n} frames)" for p, _, n in items)
+        raise DatasetError(f"--resume: the run in {out} was started with {names(was)}, "
+                           f"not with {names(now)}; resume with the same --data",
+                           key="--data")
 
 
 class _Distributed:
