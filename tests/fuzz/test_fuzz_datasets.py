@@ -225,7 +225,7 @@ def test_a_mutated_dataset_is_read_or_refused_cleanly(template: Path,
             try:
                 with h5py.File(path, "r+") as f:
                     mutation(f, d)
-            except (OSError, KeyError, ValueError, TypeError):
+            except (OSError, RuntimeError, KeyError, ValueError, TypeError):
                 pass  # a file an earlier mutation broke too badly to edit: read it as is
         with time_limit(SECONDS_PER_EXAMPLE):
             clean(read_everything, path)

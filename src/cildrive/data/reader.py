@@ -54,6 +54,9 @@ except ImportError:  # not on POSIX
 
 log = logging.getLogger(__name__)
 
+# what h5py raises for a damaged file (RuntimeError: e.g. a bad metadata checksum found
+# while looking a name up)
+H5_ERRORS = (OSError, RuntimeError, KeyError, ValueError, TypeError)
 _FLAG_HINTS = ("already open for write", "consistency flag", "file is already open",
                "not already open for SWMR")
 
@@ -296,7 +299,7 @@ class Dataset:
         except DatasetError:
             f.close()
             raise
-        except (OSError, KeyError, ValueError, TypeError) as exc:
+        except H5_ERRORS as exc:
             f.close()
             raise DatasetError(f"unreadable: {_reason(exc)}", file=file) from None
 
@@ -447,7 +450,7 @@ class Dataset:
     def _read(self, name: str, sel: Any) -> np.ndarray:
         try:
             return self._file[f"frames/{name}"][sel]
-        except (OSError, ValueError, KeyError) as exc:
+        except H5_ERRORS as exc:
             raise DatasetError(f"cannot read (the file is corrupt?): {_reason(exc)}",
                                file=str(self.path), key=f"frames/{name}") from None
 
@@ -564,7 +567,11 @@ class Dataset:
         """The scene's YAML text as embedded (checked against its SHA-256)."""
         row = self._scene_row(index)
         off, length = int(row["offset"]), int(row["length"])
-        raw = self._file["scenes/yaml_bytes"][off:off + length].tobytes()
+        try:
+            raw = self._file["scenes/yaml_bytes"][off:off + length].tobytes()
+        except H5_ERRORS as exc:
+            raise DatasetError(f"cannot read (the file is corrupt?): {_reason(exc)}",
+                               file=str(self.path), key="scenes/yaml_bytes") from None
         if hashlib.sha256(raw).hexdigest().encode() != bytes(row["sha256"]):
             raise DatasetError("scene text does not match its checksum: the file is corrupt",
                                file=str(self.path), key=f"scenes/table[{index}]")
