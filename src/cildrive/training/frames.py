@@ -121,14 +121,15 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
     sources, at, ep_base = [], 0, 0
     with tqdm(total=total, desc="loading frames", unit="frame", disable=not progress) as bar:
         for d in datasets:
-            for start in range(0, d.num_frames, CHUNK_FRAMES):
-                stop = min(start + CHUNK_FRAMES, d.num_frames)
-                images[at + start:at + stop] = resize_images(d.images(slice(start, stop)), h, w)
-                bar.update(stop - start)
+            # the labels first: the reader checks their values before any image is resized
             cols["purpose"].append(d.field("purpose").astype(np.int64))
             cols["steer"].append(d.field("steer_label_wheel_deg").astype(np.float32))
             cols["speed"].append(d.field("speed_mps").astype(np.float32))
             cols["ep"].append(d.field("episode_index").astype(np.int64) + ep_base)
+            for start in range(0, d.num_frames, CHUNK_FRAMES):
+                stop = min(start + CHUNK_FRAMES, d.num_frames)
+                images[at + start:at + stop] = resize_images(d.images(slice(start, stop)), h, w)
+                bar.update(stop - start)
             sources.append(source_of(d))
             at += d.num_frames
             ep_base += d.num_episodes
