@@ -65,8 +65,6 @@ def test_negative_seed_is_one_usage_line(argv: list[str], tmp_path: Path,
     assert not list(tmp_path.iterdir())  # refused before anything was written
 
 
-@pytest.mark.xfail(strict=True, reason="needs non_negative_int on the scene parser's --seed "
-                   "(cli/main.py, scene part)")
 def test_negative_seed_scene_generate(tmp_path: Path,
                                       capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run_main(["scene", "generate", "--kind", "parking_lot", "--seed", "-1",
@@ -75,7 +73,6 @@ def test_negative_seed_scene_generate(tmp_path: Path,
     assert_one_line(err, "--seed", "must be >= 0")
 
 
-@pytest.mark.xfail(strict=True, reason="needs train.seed >= 0 checked in training/config.py")
 def test_negative_train_seed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run_main(["train", "--data", str(tmp_path / "none.h5"), "--out",
                              str(tmp_path / "run"), "--set", "train.seed=-1"], capsys)
@@ -107,8 +104,6 @@ def test_config_error_while_parsing_is_one_line(monkeypatch: pytest.MonkeyPatch,
     assert_one_line(err, "cildrive: error: cfg.yaml: not a config")
 
 
-@pytest.mark.xfail(strict=True, reason="needs UnicodeDecodeError caught in "
-                   "core/config.py read_yaml_mapping")
 def test_config_file_not_utf8(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     bad = tmp_path / "collect.yaml"
     bad.write_bytes("workers: 1  # caf\u00e9\n".encode("latin-1"))

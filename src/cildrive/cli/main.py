@@ -256,7 +256,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_scene_validate)
     q = ss.add_parser("generate", help="a seeded procedural scene, written as YAML")
     q.add_argument("--kind", choices=["parking_lot", "narrow_track"], required=True)
-    q.add_argument("--seed", type=int, required=True)
+    q.add_argument("--seed", type=non_negative_int, required=True)
     q.add_argument("-o", "--output", required=True, help="the YAML file to write")
     q.add_argument("--force", action="store_true", help="overwrite an existing file")
     q.set_defaults(func=cmd_scene_generate)

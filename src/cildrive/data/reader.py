@@ -28,9 +28,8 @@ from typing import Any
 import h5py
 import hdf5plugin  # noqa: F401  (registers the LZ4/Zstd/Blosc filters with HDF5)
 import numpy as np
-import yaml
 
-from cildrive.core.errors import DatasetError, SceneError
+from cildrive.core.errors import DatasetError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.format import (
     EPISODE_DTYPE,
@@ -45,7 +44,7 @@ from cildrive.data.format import (
     value_problem,
 )
 from cildrive.sim.scene import Scene
-from cildrive.sim.scene_io import scene_from_dict
+from cildrive.sim.scene_io import scene_from_yaml
 
 try:
     import fcntl
@@ -579,13 +578,7 @@ class Dataset:
 
     def scene(self, index: int) -> Scene:
         """The embedded scene, re-created (and validated) from its YAML text."""
-        where = f"{self.path}:scenes[{index}]"
-        try:
-            raw = yaml.safe_load(self.scene_yaml(index))
-        except (yaml.YAMLError, UnicodeDecodeError) as exc:
-            raise SceneError(f"not valid YAML: {' '.join(str(exc).split())[:200]}",
-                             file=where) from None
-        return scene_from_dict(raw, file=where)
+        return scene_from_yaml(self.scene_yaml(index), file=f"{self.path}:scenes[{index}]")
 
 
 def open_dataset(path: str | os.PathLike[str]) -> Dataset:

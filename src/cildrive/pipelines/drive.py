@@ -96,7 +96,7 @@ def drive(scene: str, out: str | os.PathLike[str], *, driver: str | None = None,
         predictor = load_policy(checkpoint, device=device, decode=decode)
     if predictor is not None:
         overrides["camera"] = policy_camera(predictor, overrides.get("camera"))
-    scene_obj = load_scene(scene)
+    scene_obj = load_scene(scene, need_starts=True)
     try:
         sim_config = evaluation_sim_config(**{**overrides, "render": True})
     except TypeError as exc:

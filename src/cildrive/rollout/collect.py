@@ -138,7 +138,7 @@ class _QueueSink:
 def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_ids: list[int],
            sink: Any, progress: bool) -> None:
     """Drive runs (scene-local ids) of one scene, handing finished episodes to ``sink``."""
-    scene = load_scene(req.scenes[scene_index])
+    scene = load_scene(req.scenes[scene_index], need_starts=True)
     offset = scene_index * req.episodes
     rec = RolloutRecorder(sink, scene_index=scene_index, run_ids=[offset + r for r in run_ids])
     predictor = _load_learner(req)
@@ -193,7 +193,7 @@ def _worker(req: CollectRequest, configs: dict[str, Any], jobs: list[tuple[int, 
 
 def collect(req: CollectRequest) -> dict[str, Any]:
     """Record the dataset; returns a summary (path, episodes written, frames)."""
-    scenes = [load_scene(s) for s in req.scenes]  # fail early on a bad scene file
+    scenes = [load_scene(s, need_starts=True) for s in req.scenes]  # fail before writing
     _load_learner(req)  # and on a bad checkpoint, before the file is touched
     configs = _configs(req)
     out = Path(req.out)

@@ -176,7 +176,7 @@ def run_evaluation(
             predictor = load_policy(checkpoint, device=device, decode=decode)
         driver_options.update(predictor=predictor, runtime_config=runtime_config)
         overrides["camera"] = policy_camera(predictor, overrides.get("camera"))
-    scene_obj = load_scene(scene)
+    scene_obj = load_scene(scene, need_starts=True)
     overrides["render"] = entry.renders if render is None else bool(render)
     try:
         sim_config = (evaluation_sim_config(**overrides) if sim_config is None

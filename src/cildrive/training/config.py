@@ -93,6 +93,7 @@ class TrainLoopConfig:
     init_from: str | None = None  # start from this checkpoint's weights (same network)
 
     def __post_init__(self) -> None:
+        _check(self.seed >= 0, "train.seed", f"must be >= 0, got {self.seed}")
         _check(self.device == "auto" or self.device == "cpu" or self.device.startswith("cuda"),
                "train.device", f"must be auto, cpu or cuda[:N], got {self.device!r}")
         _check(self.threads is None or self.threads >= 1, "train.threads", "must be >= 1")
