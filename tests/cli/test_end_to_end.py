@@ -9,7 +9,7 @@ import pytest
 
 from cildrive.cli.main import main
 from cildrive.data.reader import open_dataset
-from conftest import tiny_set_args
+from support import tiny_set_args
 
 pytestmark = pytest.mark.slow
 

@@ -24,7 +24,7 @@ from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
 from cildrive.policy.preprocess import resize_images
 from cildrive.training.config import load_config
-from conftest import TINY_SET
+from support import TINY_SET
 
 
 def frames(path: Path, n: int = 6) -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
 from cildrive.policy.preprocess import resize_images
 from cildrive.training.config import Decode, load_config
-from conftest import TINY_SET
+from support import TINY_SET
 
 TOLERANCE = 1e-4  # the documented parity bound on probabilities, fp32
 

@@ -13,7 +13,7 @@ from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.policy.predictor import load_predictor
 from cildrive.training.config import load_config
 from cildrive.training.train import train
-from conftest import TINY_SET
+from support import TINY_SET
 
 SPEED = (*TINY_SET, "model.speed_input=true", "model.speed_head=true",
          "optim.speed_loss_weight=1.0", "model.dropout=0.0")

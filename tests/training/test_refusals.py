@@ -14,7 +14,7 @@ from cildrive.cli.main import main
 from cildrive.data.synthetic import synthetic_episode
 from cildrive.data.writer import DatasetWriter
 from cildrive.training import train as train_module
-from conftest import tiny_set_args
+from support import tiny_set_args
 
 
 def cli_train(data: list[Path], out: Path, *extra: str) -> int:

@@ -21,7 +21,7 @@ from cildrive.policy.network import BranchedPolicy
 from cildrive.training.config import load_config
 from cildrive.training.frames import load_frames, split_episodes
 from cildrive.training.train import Stepper, make_batch, train, validate
-from conftest import TINY_SET, tiny_set_args
+from support import TINY_SET, tiny_set_args
 
 TIMING = ("time_s", "images_per_s")  # the only metrics.csv columns that may differ
 

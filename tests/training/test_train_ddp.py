@@ -15,7 +15,9 @@ import pytest
 from cildrive.data.reader import Dataset
 from cildrive.policy.checkpoint import load_checkpoint, model_from_checkpoint
 from cildrive.policy.predictor import load_predictor
-from conftest import tiny_set_args
+from support import tiny_set_args
+
+pytestmark = pytest.mark.slow  # two torchrun processes: about 20 s each
 
 
 @pytest.mark.parametrize("branching", ["heads", "networks"])

@@ -410,7 +410,10 @@ def _quiet_exit() -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     args: argparse.Namespace | None = None
     try:
-        args = build_parser().parse_args(argv)  # a type may raise ConfigError
+        try:
+            args = build_parser().parse_args(argv)  # a type may raise ConfigError
+        except SystemExit as done:  # --help, --version or a usage error (already printed)
+            return done.code if isinstance(done.code, int) else EXIT_USAGE
         problem = _count_problem(args)
         if problem is not None:
             raise CildriveError(problem)
