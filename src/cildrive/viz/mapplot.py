@@ -14,6 +14,7 @@ for the map.
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -185,9 +186,15 @@ def save_map(
 
     The image is exactly ``figsize_in`` times ``dpi`` pixels (no tight cropping).
     """
-    path = Path(path)
     ax = new_axes(figsize_in or map_figsize(scene), dpi)
     plot_scene(scene, ax, **plot_kwargs)
+    return save_axes(ax, path, dpi=dpi)
+
+
+def save_axes(ax: Axes, path: str | os.PathLike[str], *, dpi: float) -> Path:
+    """Lay out ``ax``'s figure and write it to ``path`` (format from the suffix, PNG by
+    default), atomically; return the path."""
+    path = Path(path)
     fig = ax.get_figure(root=True)
     assert fig is not None
     fig.tight_layout()

@@ -30,13 +30,13 @@ from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 
 from cildrive.core.errors import CildriveError, ConfigError
-from cildrive.core.io import atomic_path, write_text_atomic
+from cildrive.core.io import write_text_atomic
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.rollout.evaluate import FIGURE_NAME
 from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.scene import Scene
-from cildrive.viz.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene
+from cildrive.viz.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene, save_axes
 
 TRAJECTORY_COLOUR = "red"  # the paper's figure 2
 PURPOSE_COLOUR = "#00a651"  # green dashes and arrows
@@ -107,14 +107,7 @@ def save_trajectory_figure(scene: Scene, results: Sequence[EpisodeResult],
                            path: str | os.PathLike[str], *, dpi: float = 150,
                            title: str | None = None) -> Path:
     """Write :func:`plot_trajectories` as ``path`` (PNG), atomically; return the path."""
-    path = Path(path)
-    ax = plot_trajectories(scene, results, title=title)
-    fig = ax.get_figure(root=True)
-    assert fig is not None
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-    return path
+    return save_axes(plot_trajectories(scene, results, title=title), path, dpi=dpi)
 
 
 # --------------------------------------------------------------------------- report.md
