@@ -18,8 +18,11 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+import shapely
 
-from cildrive.sim.scene import Scene
+from cildrive.sim.scene import Intersection, Scene
+
+ROUTE_PAST_ZONE_M = 10.0  # with min_intersections: how far the route runs past the last zone
 
 
 @dataclass(frozen=True)
@@ -142,21 +145,32 @@ class RoadGraph:
         length_m: float,
         rng: np.random.Generator | None = None,
         choices: list[int] | None = None,
+        min_intersections: int = 0,
     ) -> Route:
         """A route of at least ``length_m`` from a pose (shorter only at a dead end).
 
         At each node with several ways on, ``choices`` (consumed in order) picks the index
         among :meth:`successors`; when it runs out, ``rng`` draws one (the first when no
         generator is given).
+
+        With ``min_intersections`` N > 0 the route goes on past ``length_m`` until it has
+        passed N nodes that have an intersection zone, and then until it is
+        :data:`ROUTE_PAST_ZONE_M` beyond where it leaves the N-th zone (or meets a dead
+        end; and it stops extending after as many metres again as all roads both ways, for
+        a scene where no zone can be reached). The choices and draws are the same as for a
+        route of that length.
         """
         edge, i = self.locate(x, y, yaw)
         pieces = [self.points(edge)[i:]]
         edges, visits = [edge], []
         arc = float(np.sum(np.linalg.norm(np.diff(pieces[0], axis=0), axis=1)))
         pending = list(choices or [])
-        while arc < length_m:
+        target_m = length_m if min_intersections <= 0 else math.inf
+        give_up_m = length_m + 2.0 * self.total_length_m
+        zones_passed = 0
+        while arc < target_m:
             nxt = self.successors(edge)
-            if not nxt:
+            if not nxt or arc >= give_up_m:
                 break
             if len(nxt) == 1:
                 k = 0
@@ -164,18 +178,42 @@ class RoadGraph:
                 k = pending.pop(0) % len(nxt)
             else:
                 k = int(rng.integers(len(nxt))) if rng is not None else 0
-            visits.append(NodeVisit(self.head(edge), arc, edge, nxt[k]))
+            node = self.head(edge)
+            visits.append(NodeVisit(node, arc, edge, nxt[k]))
             edge = nxt[k]
             pts = self.points(edge)
+            if node in self.zone_by_node and zones_passed < min_intersections:
+                zones_passed += 1
+                if zones_passed == min_intersections:
+                    exit_m = arc + self._inside_m(self.zone_by_node[node], pts)
+                    target_m = max(length_m, exit_m + ROUTE_PAST_ZONE_M)
             pieces.append(pts[1:])
             edges.append(edge)
             arc += float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
         points = np.concatenate(pieces, axis=0)
         cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-        if cum[-1] > length_m:  # trim the overshoot of the last edge
-            keep = int(np.searchsorted(cum, length_m)) + 1
+        if cum[-1] > target_m:  # trim the overshoot of the last edge
+            keep = int(np.searchsorted(cum, target_m)) + 1
             points = points[:keep]
-            visits = [v for v in visits if v.arc_m < length_m]
+            visits = [v for v in visits if v.arc_m < target_m]
         if len(points) < 2:
             points = np.concatenate([points, points + 1e-3], axis=0)
         return Route(points=points, edges=tuple(edges), visits=tuple(visits))
+
+    @cached_property
+    def zone_by_node(self) -> dict[str, Intersection]:
+        """The intersection zone of each node that has one."""
+        return {z.node: z for z in self.scene.intersections}
+
+    @cached_property
+    def total_length_m(self) -> float:
+        """The length of all roads [m], each counted once."""
+        return float(sum(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1))
+                         for p in self.scene.centerlines.values()))
+
+    @staticmethod
+    def _inside_m(zone: Intersection, pts: np.ndarray) -> float:
+        """How far along ``pts`` (leaving the zone's node) the path is still in the zone [m]."""
+        inside = shapely.contains_xy(zone.shape, pts[:, 0], pts[:, 1])
+        out = int(np.argmin(inside)) if not inside.all() else len(pts) - 1
+        return float(np.sum(np.linalg.norm(np.diff(pts[: out + 1], axis=0), axis=1)))
