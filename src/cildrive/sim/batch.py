@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -26,9 +27,10 @@ from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.sim.camera import Appearance, Renderer
 from cildrive.sim.collision import CollisionWorld
-from cildrive.sim.config import ActionMode, SimConfig
+from cildrive.sim.config import ActionMode, SimConfig, StartMode
 from cildrive.sim.roadgraph import RoadGraph, Route
 from cildrive.sim.scene import Scene
+from cildrive.sim.starts import RoadStarts
 from cildrive.sim.vehicle import VehicleBatch
 
 ROUTE_END_TOLERANCE_M = 1.0  # a route counts as finished this close to its end [m]
@@ -88,31 +90,46 @@ class DriveBatch:
         Options (per vehicle, all optional): ``start`` (a start id of the scene),
         ``pose`` ([x, y, yaw], instead of a start), ``route_choices`` (indices taken at
         successive nodes), ``route_length_m``.
+
+        Without ``start`` or ``pose``, ``config.start_mode`` decides: a listed start drawn
+        from the scene's, or (``anywhere``) a pose drawn on the roads by
+        :class:`cildrive.sim.starts.RoadStarts`, whose start id is ``road:<road id>`` and
+        whose sideways and heading noise is applied, and checked, by that sampler.
         """
         cfg = self.config
         options = options or [None] * len(indices)
         for i, rng, opt in zip(indices, rngs, options, strict=True):
             opt = opt or {}
+            perturb = True
             if "pose" in opt:
                 pose = all_finite(opt["pose"], "options.pose", error=ValueError)
                 if pose.shape != (3,):
                     raise ValueError(f"options.pose: must be [x, y, yaw], got shape {pose.shape}")
                 x, y, yaw = (float(v) for v in pose)
                 self.start_id[i] = "custom"
+            elif "start" not in opt and cfg.start_mode is StartMode.ANYWHERE:
+                x, y, yaw, road = self.road_starts.sample(
+                    rng, lateral_noise_m=cfg.start_lateral_noise_m,
+                    yaw_noise_rad=cfg.start_yaw_noise_rad)
+                self.start_id[i] = f"road:{road}"
+                perturb = False
             else:
                 start = (self.scene.start(opt["start"]) if "start" in opt
                          else self.scene.starts[int(rng.integers(len(self.scene.starts)))])
                 x, y, yaw = start.pose.x, start.pose.y, start.pose.yaw
                 self.start_id[i] = start.id
-            lat = rng.normal(0.0, cfg.start_lateral_noise_m) if cfg.start_lateral_noise_m else 0.0
-            dyaw = rng.normal(0.0, cfg.start_yaw_noise_rad) if cfg.start_yaw_noise_rad else 0.0
-            x, y = x - lat * math.sin(yaw), y + lat * math.cos(yaw)
-            yaw = yaw + dyaw
+            if perturb:
+                lat = (rng.normal(0.0, cfg.start_lateral_noise_m) if cfg.start_lateral_noise_m
+                       else 0.0)
+                dyaw = rng.normal(0.0, cfg.start_yaw_noise_rad) if cfg.start_yaw_noise_rad else 0.0
+                x, y = x - lat * math.sin(yaw), y + lat * math.cos(yaw)
+                yaw = yaw + dyaw
             length = opt.get("route_length_m", cfg.route_length_m)
             length = positive(length.item() if isinstance(length, np.generic) else length,
                               "options.route_length_m", error=ValueError)
             route = self.graph.route(x, y, yaw, length_m=length, rng=rng,
-                                     choices=opt.get("route_choices"))
+                                     choices=opt.get("route_choices"),
+                                     min_intersections=cfg.min_route_intersections)
             self.routes[i] = route
             self.vehicles.reset(i, np.array([[x, y, yaw]]), speed_mps=0.0)
             self.progress_m[i], self.lateral_m[i] = route.project(np.array([x, y]), 0.0, 5.0)
@@ -124,6 +141,11 @@ class DriveBatch:
                 app = Appearance.random(rng) if cfg.randomize_appearance else Appearance.default()
                 self.renderer.set_appearance(i, app)
         self._update_purpose(indices)
+
+    @cached_property
+    def road_starts(self) -> RoadStarts:
+        """The scene prepared for starts anywhere (built on the first such reset)."""
+        return RoadStarts(self.scene, self.config.vehicle)
 
     def _update_purpose(self, indices: Sequence[int] | np.ndarray) -> None:
         if self.purpose_provider is None:

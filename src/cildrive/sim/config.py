@@ -5,7 +5,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass, field
 
-from cildrive.core.checks import in_range, non_negative, positive
+from cildrive.core.checks import in_range, integer, non_negative, positive
 from cildrive.core.config import check
 from cildrive.core.units import KMH
 from cildrive.sim.camera import CameraConfig
@@ -17,6 +17,16 @@ class ActionMode(enum.StrEnum):
 
     STEER = "steer"  # [steer]; the speed is held at ``cruise_speed_mps``
     STEER_SPEED = "steer_speed"  # [steer, target speed in m/s]
+
+
+class StartMode(enum.StrEnum):
+    """Where episodes start."""
+
+    LISTED = "listed"  # one of the scene's start poses
+    ANYWHERE = "anywhere"  # a seeded pose anywhere on the roads (cildrive.sim.starts)
+
+
+MAX_ROUTE_INTERSECTIONS = 50  # the most min_route_intersections may ask for
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,6 +48,10 @@ class SimConfig:
     timeout_s: float | None = None  # None: route length at 2 m/s, plus 20 s
     start_lateral_noise_m: float = 0.0  # std of the sideways offset of a start pose
     start_yaw_noise_rad: float = 0.0  # std of the heading offset of a start pose
+    start_mode: StartMode = StartMode.LISTED
+    # A route goes on past route_length_m until it has passed this many intersection
+    # zones (or meets a dead end); 0: no minimum.
+    min_route_intersections: int = 0
     randomize_appearance: bool = False  # seeded lighting, colour and texture per episode
     render: bool = True  # False: no camera (the image is all zeros), for fast expert runs
     crash_penalty: float = 10.0  # subtracted from the reward on a crash
@@ -60,6 +74,10 @@ class SimConfig:
             non_negative(getattr(self, name), f"sim.{name}")
         check(isinstance(self.action_mode, ActionMode), "sim.action_mode",
               f"one of {[m.value for m in ActionMode]}, got {self.action_mode!r}")
+        check(isinstance(self.start_mode, StartMode), "sim.start_mode",
+              f"must be one of {[m.value for m in StartMode]}, got {self.start_mode!r}")
+        integer(self.min_route_intersections, "sim.min_route_intersections", low=0,
+                high=MAX_ROUTE_INTERSECTIONS)
 
     @property
     def substeps(self) -> int:
