@@ -20,6 +20,18 @@ from cildrive.core.errors import CildriveError
 from cildrive.core.io import dumps_json
 
 EVAL_DRIVERS = ("expert",)  # by name; the learned policy comes with --checkpoint
+START_MODES = ("listed", "anywhere")  # cildrive.sim.config.StartMode (not imported: --help)
+
+
+def add_start_options(q: argparse.ArgumentParser) -> None:
+    """``--starts`` and ``--min-intersections``, for evaluate and collect (sim.start_mode and
+    sim.min_route_intersections)."""
+    q.add_argument("--starts", choices=START_MODES, default=None,
+                   help="where runs start: the scene's listed start poses (the default) or "
+                        "anywhere on its roads, clear of obstacles and intersection zones")
+    q.add_argument("--min-intersections", type=non_negative_int, default=None, metavar="N",
+                   help="routes go on until they have passed N intersection zones (0, the "
+                        "default: no minimum)")
 
 
 def _sim_overrides(args: argparse.Namespace) -> dict[str, Any]:
@@ -59,6 +71,7 @@ def _evaluation_config(args: argparse.Namespace) -> Any:
         ("render", args.render), ("sim.route_length_m", args.route_length),
         ("sim.start_lateral_noise_m", args.start_lateral_noise),
         ("sim.start_yaw_noise_rad", args.start_yaw_noise),
+        ("sim.start_mode", args.starts), ("sim.min_route_intersections", args.min_intersections),
         ("runtime.filter_cutoff_hz", args.filter_cutoff_hz)])
     return load_settings(EvaluationConfig, args.config, [*args.overrides, *flags])
 
@@ -142,6 +155,7 @@ def add_commands(sub: Any) -> None:
                    help="std of the start's sideways offset [m] (default 0.3)")
     q.add_argument("--start-yaw-noise", type=float, default=None, metavar="RAD",
                    help="std of the start's heading offset [rad] (default 0.05)")
+    add_start_options(q)
     q.add_argument("--force", action="store_true", help="overwrite an existing report")
     q.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")

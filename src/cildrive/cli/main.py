@@ -28,6 +28,7 @@ from cildrive.cli.common import (
     save_png,
 )
 from cildrive.cli.driving import add_commands as add_eval_commands
+from cildrive.cli.driving import add_start_options
 from cildrive.cli.training import add_commands as add_train_commands
 from cildrive.core.errors import CildriveError
 from cildrive.core.io import dumps_json
@@ -200,6 +201,7 @@ def _collection_config(args: argparse.Namespace) -> Any:
         ("workers", args.workers), ("batch_size", args.batch_size),
         ("expert_share", args.expert_share), ("sim.route_length_m", args.route_length),
         ("sim.camera.width", args.width), ("sim.camera.height", args.height),
+        ("sim.start_mode", args.starts), ("sim.min_route_intersections", args.min_intersections),
         ("noise", noise)])
     return load_settings(CollectionConfig, args.config, [*args.overrides, *flags])
 
@@ -351,6 +353,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--width", type=int, default=None, help="camera width [px] (default 360)")
     q.add_argument("--height", type=int, default=None,
                    help="camera height [px] (default 120)")
+    add_start_options(q)
     q.add_argument("--resume", action="store_true", help="continue a partial file")
     q.add_argument("--force", action="store_true", help="replace an existing file")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
