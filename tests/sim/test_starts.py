@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,15 +14,18 @@ from shapely.geometry import Polygon
 from cildrive.cli.driving import START_MODES
 from cildrive.cli.main import main
 from cildrive.core.errors import ConfigError, SceneError
+from cildrive.data.reader import Dataset
 from cildrive.rollout.harness import evaluation_sim_config
 from cildrive.sim.batch import DriveBatch
 from cildrive.sim.builtin import builtin_scene
 from cildrive.sim.config import SimConfig, StartMode
 from cildrive.sim.generator import generate_scene
-from cildrive.sim.roadgraph import RoadGraph
+from cildrive.sim.roadgraph import ROUTE_PAST_ZONE_M, RoadGraph
 from cildrive.sim.scene import Scene, transform_points
 from cildrive.sim.starts import (
     EDGE_MARGIN_M,
+    MAX_TRIES,
+    NOISE_CLIP_STD,
     OBSTACLE_MARGIN_M,
     ZONE_CLEARANCE_M,
     RoadStarts,
@@ -247,3 +251,34 @@ def test_flags_reach_the_config(command: str, capsys: pytest.CaptureFixture[str]
     assert "  start_mode: listed\n" in out and "  min_route_intersections: 3\n" in out
     assert main([*head, "--starts", "nowhere", "--print-config"]) == 2
     assert "--starts" in capsys.readouterr().err
+
+
+def test_evaluation_md_quotes_the_samplers_constants() -> None:
+    text = (Path(__file__).resolve().parents[2] / "docs" / "evaluation.md").read_text(
+        encoding="utf-8")
+    section = text[text.index("\n## Starts\n"):]
+    v = VehicleParams()
+    for quoted in (f"at least {EDGE_MARGIN_M:g} m", f"more than {OBSTACLE_MARGIN_M:g} m",
+                   f"stretched {ZONE_CLEARANCE_M:g} m", f"up to {MAX_TRIES} times",
+                   f"clipped to {NOISE_CLIP_STD:g} std", f"then {ROUTE_PAST_ZONE_M:g} m",
+                   f"{v.length_m:g} x {v.width_m:g} m",
+                   f"{math.hypot(v.rear_overhang_m, v.width_m / 2):.1f} m from the rear axle",
+                   f"after {MAX_TRIES}\n  tries"):
+        assert quoted in section, quoted
+
+
+def test_collect_records_the_start_mode_and_drives_from_road_starts(tmp_path: Path) -> None:
+    out = tmp_path / "a.h5"
+    assert main(["collect", "--scene", "narrow_track", "--episodes", "2", "--seed", "1",
+                 "--out", str(out), "--width", "48", "--height", "16", "--route-length", "15",
+                 "--starts", "anywhere", "--min-intersections", "1", "--no-progress"]) == 0
+    with Dataset(out) as ds:
+        sim = ds.metadata["configs"]["sim"]
+        assert sim["start_mode"] == "anywhere" and sim["min_route_intersections"] == 1
+        assert ds.num_episodes == 2
+        # each route ran past its 15 m to beyond a zone
+        assert all(float(m) > 15.0 for m in ds.episodes["route_length_m"])
+        f = ds.frames(0)
+        first = (float(f["pose_x_m"][0]), float(f["pose_y_m"][0]), float(f["pose_yaw_rad"][0]))
+    # the first frame is where RoadStarts put the car (recorded before the first step)
+    assert RoadStarts(scene("narrow_track")).rejection(*first) is None
