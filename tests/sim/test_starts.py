@@ -282,3 +282,16 @@ def test_collect_records_the_start_mode_and_drives_from_road_starts(tmp_path: Pa
         first = (float(f["pose_x_m"][0]), float(f["pose_y_m"][0]), float(f["pose_yaw_rad"][0]))
     # the first frame is where RoadStarts put the car (recorded before the first step)
     assert RoadStarts(scene("narrow_track")).rejection(*first) is None
+
+
+def test_drive_takes_the_same_start_flags() -> None:
+    from cildrive.cli.driving import _sim_overrides
+    from cildrive.cli.main import build_parser
+
+    args = build_parser().parse_args(["drive", "--scene", "narrow_track", "-o", "x.mp4",
+                                      "--starts", "anywhere", "--min-intersections", "2"])
+    over = _sim_overrides(args)
+    assert over == {"start_mode": StartMode.ANYWHERE, "min_route_intersections": 2}
+    assert evaluation_sim_config(**over).start_mode is StartMode.ANYWHERE
+    args = build_parser().parse_args(["drive", "--scene", "narrow_track", "-o", "x.mp4"])
+    assert _sim_overrides(args) == {}

@@ -35,10 +35,14 @@ def add_start_options(q: argparse.ArgumentParser) -> None:
 
 
 def _sim_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    from cildrive.sim.config import StartMode
+
     return {key: value for key, value in (
         ("route_length_m", args.route_length),
         ("start_lateral_noise_m", getattr(args, "start_lateral_noise", None)),
-        ("start_yaw_noise_rad", getattr(args, "start_yaw_noise", None))) if value is not None}
+        ("start_yaw_noise_rad", getattr(args, "start_yaw_noise", None)),
+        ("start_mode", StartMode(args.starts) if args.starts is not None else None),
+        ("min_route_intersections", args.min_intersections)) if value is not None}
 
 
 def _runtime_config(args: argparse.Namespace) -> Any:
@@ -170,5 +174,6 @@ def add_commands(sub: Any) -> None:
                    help="root seed, as for evaluate: run R here is run R there")
     q.add_argument("--run", type=int, default=0, help="which run of that seed (from 0)")
     q.add_argument("--scale", type=int, default=2, help="camera image magnification")
+    add_start_options(q)
     q.add_argument("--force", action="store_true", help="overwrite an existing file")
     q.set_defaults(func=cmd_drive)
