@@ -1,4 +1,5 @@
-"""``cildrive collect`` end to end: determinism, workers, SIGKILL then --resume."""
+"""``cildrive collect`` end to end: determinism (whatever the batch size or number of
+workers), workers dying with their parent, SIGKILL then --resume."""
 
 from __future__ import annotations
 
@@ -13,7 +14,10 @@ import numpy as np
 import pytest
 
 from cildrive.cli.main import main
+from cildrive.core.errors import DatasetError
 from cildrive.data.reader import Dataset
+from cildrive.rollout.collect import _die_with_parent
+from support import VOLATILE_FILE_KEYS, assert_same_storage
 
 SMALL = ["--width", "96", "--height", "32", "--route-length", "25", "--no-progress"]
 
@@ -52,12 +56,106 @@ def test_collect_records_labelled_frames(tmp_path: Path) -> None:
         assert ds.scene(1).name == "parking_lot"
 
 
-def test_same_seed_same_arrays_and_workers_do_not_change_them(tmp_path: Path) -> None:
-    assert collect(tmp_path / "a.h5") == 0
-    assert collect(tmp_path / "b.h5") == 0
-    assert collect(tmp_path / "c.h5", "--workers", "2") == 0
-    assert same_frames(tmp_path / "a.h5", tmp_path / "b.h5")
-    assert same_frames(tmp_path / "a.h5", tmp_path / "c.h5")
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Six runs of narrow_track, seed 5, one process, all six cars in one batch (the
+    default batch size is 8). Read it, never write."""
+    out = tmp_path_factory.mktemp("collect_ref") / "ref.h5"
+    assert collect(out, episodes=6) == 0
+    return out
+
+
+@pytest.mark.parametrize("extra", [
+    ["--batch-size", "1"],  # one car at a time
+    ["--batch-size", "4"],  # a batch of 4, then one of 2
+    pytest.param(["--workers", "2"], marks=pytest.mark.slow),  # two processes of 3 runs
+], ids=["batch1", "batch4", "workers2"])
+def test_batch_size_and_workers_change_no_stored_byte(
+        reference: Path, tmp_path: Path, extra: list[str]) -> None:
+    """The whole file but the time of creation and the command line (VOLATILE_FILE_KEYS):
+    root attributes, the episode table (every column), every dataset's dtype, shape,
+    chunk layout, filters and attributes, and the stored bytes of every chunk."""
+    out = tmp_path / "b.h5"
+    assert collect(out, *extra, episodes=6) == 0
+    assert VOLATILE_FILE_KEYS == {"created_utc", "command_line"}
+    assert_same_storage(reference, out)
+    with Dataset(reference) as ds:  # what the bytes hold: six runs, in run-id order
+        assert [int(r) for r in ds.episodes["run_id"]] == list(range(6))
+        assert int(ds.episodes["length"].min()) > 10
+
+
+def _children(pid: int) -> list[int]:
+    """Process ids whose parent is ``pid`` (from /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:  # ended meanwhile
+            continue
+        if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+            found.append(int(entry.name))
+    return found
+
+
+def _running(pid: int) -> bool:
+    """``pid`` exists and is not a zombie (an orphan's zombie waits for init to reap it)."""
+    try:
+        return (Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]) != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.slow  # a CLI subprocess that spawns two workers
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
+def test_workers_die_with_a_sigkilled_parent(tmp_path: Path) -> None:
+    out = tmp_path / "a.h5"
+    cmd = [sys.executable, "-m", "cildrive.cli", "collect", "--scene", "narrow_track",
+           "--episodes", "8", "--seed", "5", "--out", str(out), "--workers", "2",
+           "--batch-size", "1", *SMALL]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    kids: list[int] = []
+    try:
+        assert _wait_for_episodes(proc, out, 1), "no episode arrived"  # workers running
+        kids = _children(proc.pid)
+        assert len(kids) >= 2  # two workers (and multiprocessing's resource tracker)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and any(_running(k) for k in kids):
+            time.sleep(0.1)
+        assert [k for k in kids if _running(k)] == [], "children outlived their parent"
+        with Dataset(out) as ds:
+            assert 1 <= ds.num_episodes < 8  # killed mid-run
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for k in kids:  # leave nothing behind when the assertion above failed
+            if _running(k):
+                os.kill(k, signal.SIGKILL)
+
+
+def test_a_worker_orphaned_before_it_starts_ends_at_once() -> None:
+    """The window PR_SET_PDEATHSIG cannot cover: the parent dies while a spawned worker
+    is still importing. The worker then finds another parent and exits at once."""
+    pid = os.fork()
+    if pid == 0:  # the child: told its parent is one it does not have
+        try:
+            _die_with_parent(os.getppid() + 1)
+        finally:
+            os._exit(0)  # only reached if _die_with_parent returned
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 1
+    pid = os.fork()
+    if pid == 0:  # its true parent: it goes on
+        try:
+            _die_with_parent(os.getppid())
+        finally:
+            os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
 
 
 def test_existing_output_is_kept_without_force(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
@@ -105,26 +203,31 @@ def test_a_force_that_fails_while_driving_keeps_the_old_dataset(
     assert [p.name for p in tmp_path.iterdir()] == ["a.h5"]
 
 
+def _wait_for_episodes(proc: subprocess.Popen[bytes], out: Path, n: int,
+                       timeout_s: float = 120.0) -> bool:
+    """Wait until ``out`` holds ``n`` committed episodes (True), or ``proc`` ended or the
+    time ran out (False)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+        try:
+            with Dataset(out) as ds:
+                if ds.num_episodes >= n:
+                    return True
+        except DatasetError as exc:  # not created yet: the writer moves it into place whole
+            assert "no such file" in str(exc), exc
+    return False
+
+
 @pytest.mark.slow
-def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None:
-    ref = tmp_path / "ref.h5"
-    assert collect(ref, episodes=6) == 0
+def test_sigkill_then_resume_equals_an_uninterrupted_run(reference: Path,
+                                                          tmp_path: Path) -> None:
     out = tmp_path / "killed.h5"
     cmd = [sys.executable, "-m", "cildrive.cli", "collect", "--scene", "narrow_track",
            "--episodes", "6", "--seed", "5", "--out", str(out), "--batch-size", "1", *SMALL]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 120
     try:
-        while time.monotonic() < deadline:
-            time.sleep(0.2)
-            if proc.poll() is not None:
-                break
-            try:
-                with Dataset(out) as ds:
-                    if ds.num_episodes >= 1:
-                        break
-            except Exception:  # not created yet, or being created
-                continue
+        assert _wait_for_episodes(proc, out, 1), "no episode arrived"
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
@@ -132,4 +235,4 @@ def test_sigkill_then_resume_equals_an_uninterrupted_run(tmp_path: Path) -> None
         kept = ds.num_episodes
     assert 1 <= kept < 6  # killed in the middle, one car at a time
     assert collect(out, "--resume", "--batch-size", "3", episodes=6) == 0
-    assert same_frames(ref, out)
+    assert same_frames(reference, out)

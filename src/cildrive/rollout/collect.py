@@ -23,6 +23,7 @@ from __future__ import annotations
 import ctypes
 import logging
 import multiprocessing as mp
+import os
 import queue as queue_mod
 import signal
 import sys
@@ -170,18 +171,22 @@ def _load_learner(req: CollectRequest) -> Predictor | None:
     return predictor
 
 
-def _die_with_parent() -> None:
-    """Ask Linux to kill this worker when its parent dies (even by SIGKILL)."""
+def _die_with_parent(parent_pid: int) -> None:
+    """Ask Linux to kill this worker when its parent dies (even by SIGKILL), and end at
+    once if it already has: a spawned worker imports for seconds before it gets here,
+    and a parent killed meanwhile would leave it driving for nobody."""
     try:
         libc = ctypes.CDLL("libc.so.6", use_errno=True)
         libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except OSError:  # not Linux: workers then end when their queue breaks
+    except OSError:  # not Linux: only the check below
         pass
+    if os.getppid() != parent_pid:  # orphaned before the request took effect
+        os._exit(1)
 
 
 def _worker(req: CollectRequest, configs: dict[str, Any], jobs: list[tuple[int, list[int]]],
-            q: Any) -> None:
-    _die_with_parent()
+            q: Any, parent_pid: int) -> None:
+    _die_with_parent(parent_pid)
     try:
         for scene_index, run_ids in jobs:
             _drive(req, configs, scene_index, run_ids, _QueueSink(q), progress=False)
@@ -230,7 +235,8 @@ def _collect_parallel(req: CollectRequest, configs: dict[str, Any],
             w.append((j, [r]))
     ctx = mp.get_context("spawn")  # a fresh interpreter each: its own OpenGL context
     q = ctx.Queue(maxsize=4 * workers)
-    procs = [ctx.Process(target=_worker, args=(req, configs, jobs[k], q), daemon=True)
+    procs = [ctx.Process(target=_worker, args=(req, configs, jobs[k], q, os.getpid()),
+                         daemon=True)
              for k in range(workers)]
     for p in procs:
         p.start()
