@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import imageio_ffmpeg  # a required dependency (pyproject.toml): no skip
 import numpy as np
 import pytest
 from PIL import Image
@@ -79,7 +80,6 @@ def test_gif_has_one_labelled_frame_per_step(dataset: Path, tmp_path: Path) -> N
 
 
 def test_mp4_is_written(dataset: Path, tmp_path: Path) -> None:
-    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
     out = make_video(dataset, 0, tmp_path / "ep0.mp4")
     head = out.read_bytes()[:12]
     assert head[4:8] == b"ftyp"
@@ -97,7 +97,6 @@ def test_video_refuses_a_bad_episode_or_type(dataset: Path, tmp_path: Path) -> N
 
 
 def test_video_writer_pads_odd_sizes_and_leaves_nothing_on_error(tmp_path: Path) -> None:
-    imageio_ffmpeg = pytest.importorskip("imageio_ffmpeg")
     frames = np.random.default_rng(0).integers(0, 256, (4, 33, 47, 3), dtype=np.uint8)
     with VideoWriter(tmp_path / "odd.mp4", fps=10.0) as video:
         for f in frames:

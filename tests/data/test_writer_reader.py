@@ -107,16 +107,40 @@ def test_round_trip_of_every_field_metadata_and_scene(tmp_path: Path) -> None:
         np.testing.assert_array_equal(fr["image"], imgs[11])
 
 
+LZ4_FILTER_ID = 32004  # HDF5's registered id of the LZ4 filter (hdf5plugin.LZ4)
+
+
+def _filters(ds: h5py.Dataset) -> list[tuple[int, tuple[int, ...]]]:
+    """The dataset's filter pipeline, in order: (filter id, parameters) of each."""
+    plist = ds.id.get_create_plist()
+    return [(int(fid), tuple(int(v) for v in values))
+            for fid, _flags, values, _name in (plist.get_filter(i)
+                                               for i in range(plist.get_nfilters()))]
+
+
 def test_file_is_documented_hdf5_chunked_and_compressed(tmp_path: Path) -> None:
     path = _write(tmp_path / "d.h5", range(2))
     with h5py.File(path, "r") as f:
         assert f.attrs["format"] == "cildrive-dataset"
         img = f["frames/image"]
         assert img.chunks == (1, *SHAPE) and img.maxshape[0] is None
-        assert img.id.get_create_plist().get_nfilters() >= 1
+        # docs/dataset.md, "Chunking and compression": images LZ4 (HDF5 filter 32004),
+        # the other frame fields gzip level 1 with shuffle, in 1024-frame chunks, the
+        # episode and scene tables unfiltered, the scenes' YAML gzip 1 (with shuffle,
+        # which on bytes changes nothing).
+        assert _filters(img) == [(LZ4_FILTER_ID, (0,))]  # 0: hdf5plugin's default block
         for fld in FRAME_FIELDS:
             ds = f[f"frames/{fld.name}"]
             assert ds.dtype == np.dtype(fld.dtype) and ds.attrs["unit"] == fld.unit
+            if fld.name != "image":
+                assert ds.chunks == (1024,) and _filters(ds) == [
+                    (h5py.h5z.FILTER_SHUFFLE, (ds.dtype.itemsize,)),
+                    (h5py.h5z.FILTER_DEFLATE, (1,))], fld.name
+        assert f["episodes"].chunks == (256,) and _filters(f["episodes"]) == []
+        assert f["scenes/table"].chunks == (64,) and _filters(f["scenes/table"]) == []
+        yaml_ds = f["scenes/yaml_bytes"]
+        assert yaml_ds.chunks == (1 << 16,) and _filters(yaml_ds) == [
+            (h5py.h5z.FILTER_SHUFFLE, (1,)), (h5py.h5z.FILTER_DEFLATE, (1,))]
         assert f["episodes"].dtype == EPISODE_DTYPE
         assert json.loads(f.attrs["metadata_json"]) == META
     doc = (Path(__file__).resolve().parents[2] / "docs" / "dataset.md").read_text()
