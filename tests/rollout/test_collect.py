@@ -4,6 +4,7 @@ workers), workers dying with their parent, SIGKILL then --resume."""
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -166,16 +167,24 @@ def test_existing_output_is_kept_without_force(tmp_path: Path, capsys) -> None: 
     assert out.read_bytes() == b"precious"
 
 
+@pytest.fixture(scope="module")
+def one_episode(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A good one-episode collection, recorded once; tests copy it (never write it)."""
+    out = tmp_path_factory.mktemp("collect_one") / "a.h5"
+    assert collect(out, episodes=1) == 0
+    return out
+
+
 @pytest.mark.parametrize(("extra", "reason"), [
     (["--seed", "-1"], "--seed: must be >= 0, got -1"),
     (["--scene", "no_such_scene.yaml"], "no_such_scene"),
     (["--checkpoint", "no_such.pt"], "no_such.pt"),
 ])
 def test_a_failed_force_leaves_the_old_dataset_as_it_was(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str],
-        reason: str) -> None:
+        one_episode: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str],
+        extra: list[str], reason: str) -> None:
     out = tmp_path / "a.h5"
-    assert collect(out, episodes=1) == 0
+    shutil.copyfile(one_episode, out)
     before = out.read_bytes()
     capsys.readouterr()
     assert collect(out, "--force", *extra, episodes=1) == 2
@@ -186,11 +195,11 @@ def test_a_failed_force_leaves_the_old_dataset_as_it_was(
 
 
 def test_a_force_that_fails_while_driving_keeps_the_old_dataset(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+        one_episode: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     from cildrive.rollout import collect as collect_module
 
     out = tmp_path / "a.h5"
-    assert collect(out, episodes=1) == 0
+    shutil.copyfile(one_episode, out)
     before = out.read_bytes()
 
     def fail(*_args: object, **_kw: object) -> None:
