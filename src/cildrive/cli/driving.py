@@ -79,7 +79,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                             decode=args.decode, runs=cfg.runs, seed=cfg.seed, out_dir=args.out,
                             batch_size=cfg.batch_size, render=cfg.render, force=args.force,
                             sim_config=cfg.sim, purpose_config=cfg.purpose,
-                            expert_config=cfg.expert, progress=not args.no_progress)
+                            expert_config=cfg.expert, progress=not args.no_progress,
+                            strict=args.strict)
     files = [path.parent / report["files"][k] for k in ("markdown", "figure")]
     if args.json:
         skip = ("per_run", "config", "scene_definition")
@@ -130,7 +131,8 @@ def add_commands(sub: Any) -> None:
     _driver_options(q)
     q.add_argument("--runs", type=int, default=None, help="seeded episodes (default 100)")
     q.add_argument("--seed", type=non_negative_int, default=None,
-                   help="root seed of all runs (default 0)")
+                   help="root seed of all runs (default 1000000, the first of the "
+                        "evaluation seeds; collection seeds lie below it)")
     q.add_argument("--out", default=None, metavar="DIR",
                    help="folder for the report files (required)")
     q.add_argument("--batch-size", type=int, default=None,
@@ -143,6 +145,9 @@ def add_commands(sub: Any) -> None:
     q.add_argument("--start-yaw-noise", type=float, default=None, metavar="RAD",
                    help="std of the start's heading offset [rad] (default 0.05)")
     q.add_argument("--force", action="store_true", help="overwrite an existing report")
+    q.add_argument("--strict", action="store_true",
+                   help="refuse (exit 2, nothing driven) if a run would repeat an episode the "
+                        "checkpoint was trained on, or its training data is unknown")
     q.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_options(q, "evaluation (sim, expert, purpose, runtime, runs, seed)")

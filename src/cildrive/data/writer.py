@@ -23,7 +23,6 @@ writer benchmark in :mod:`cildrive.data.synthetic`.
 from __future__ import annotations
 
 import enum
-import hashlib
 import logging
 import os
 import sys
@@ -66,7 +65,7 @@ from cildrive.data.format import (
     value_problem,
 )
 from cildrive.data.reader import Dataset, lock_file
-from cildrive.sim.scene_io import scene_to_yaml
+from cildrive.sim.scene_io import scene_text_digest, scene_to_yaml
 
 log = logging.getLogger(__name__)
 
@@ -80,7 +79,12 @@ class WriteMode(enum.StrEnum):
 
 
 def _scene_yaml(scene: Any) -> tuple[str, str]:
-    """(name, YAML text) of a Scene, or of ``(name, text)`` already serialised."""
+    """(name, YAML text) of a Scene, or of ``(name, text)`` already serialised.
+
+    The text's :func:`~cildrive.sim.scene_io.scene_text_digest` is the scene's stored
+    SHA-256; for a Scene that is :func:`~cildrive.sim.scene_io.scene_digest`, which
+    evaluation recomputes (``docs/dataset.md``, "Episode identity").
+    """
     if isinstance(scene, tuple):
         return scene
     return scene.name, scene_to_yaml(scene)
@@ -260,7 +264,7 @@ class DatasetWriter:
                                        key=key)
             for i, sc in enumerate(scenes):
                 name, text = _scene_yaml(sc)
-                sha = hashlib.sha256(text.encode()).hexdigest()
+                sha = scene_text_digest(text)
                 if i < old.num_scenes and old.scene_sha256(i) != sha:
                     raise DatasetError(f"cannot resume: scene {i} is {old.scene_names[i]!r} in "
                                        f"the file but {name!r} (or a different version of it) "
@@ -298,7 +302,7 @@ class DatasetWriter:
         f = self._open_file()
         name, text = _scene_yaml(scene)
         raw = text.encode("utf-8")
-        sha = hashlib.sha256(raw).hexdigest()
+        sha = scene_text_digest(text)
         if sha in self._scene_index:
             return self._scene_index[sha]
         if len(name.encode()) > SCENE_NAME_BYTES:

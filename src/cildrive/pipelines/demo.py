@@ -14,9 +14,11 @@
    the paper, with each evaluation's figure; and ``DIR/demo.json`` (the numbers, the
    stage times and every path).
 
-Evaluation seeds differ from the collection seed, so the evaluated routes and start
-perturbations are not the recorded ones. ``--quick`` is a smoke run of the same stages
-at toy sizes (a minute or two); its numbers mean nothing.
+The evaluation seed lies in the evaluation range (``EVALUATION_SEEDS`` of
+:mod:`cildrive.rollout.settings`), the collection seeds (``collect_seed`` and one more
+per DAgger round) in the collection range, so no evaluated run repeats a recorded
+episode (``evaluate`` would say so: ``report.json``'s ``leakage``). ``--quick`` is a
+smoke run of the same stages at toy sizes (a minute or two); its numbers mean nothing.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from cildrive.core.errors import CildriveError
 from cildrive.core.io import write_json
 from cildrive.pipelines.evaluate import evaluate
 from cildrive.rollout.collect import CollectRequest, collect
+from cildrive.rollout.settings import COLLECTION_SEEDS, DEFAULT_EVALUATION_SEED, EVALUATION_SEEDS
 from cildrive.sim.generator import generate_scene
 from cildrive.sim.scene_io import dump_scene
 from cildrive.training.config import load_config
@@ -56,7 +59,7 @@ class DemoPlan:
     dagger_episodes: int = 30  # per built-in scene and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
     eval_runs: int = 100  # per scene
-    eval_seed: int = 1000  # root seed of the evaluation runs (not the collection's)
+    eval_seed: int = DEFAULT_EVALUATION_SEED  # root seed of the evaluation runs
     generated_kind: str = "parking_lot"  # the unseen scene
     generated_seed: int = 7
     batch_size: int = 25  # vehicles driven together
@@ -67,6 +70,12 @@ class DemoPlan:
             raise CildriveError("demo: episodes, runs and batch size must be at least 1")
         if self.route_length_m <= 0:
             raise CildriveError("demo: the route length must be > 0")
+        last = self.collect_seed + self.dagger_rounds
+        if self.collect_seed not in COLLECTION_SEEDS or last not in COLLECTION_SEEDS \
+                or self.eval_seed not in EVALUATION_SEEDS:
+            raise CildriveError(f"demo: collection seeds {self.collect_seed}..{last} must lie "
+                                f"in {COLLECTION_SEEDS} and the evaluation seed "
+                                f"{self.eval_seed} in {EVALUATION_SEEDS}")
 
 
 FULL = DemoPlan()

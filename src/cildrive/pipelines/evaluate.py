@@ -12,13 +12,17 @@ the output folder:
   (:func:`cildrive.viz.report.plot_trajectories`).
 
 Nothing is written unless every run finished; an existing report is kept unless
-``force``.
+``force``. Before driving, the runs are checked against the checkpoint's training data
+(:mod:`cildrive.rollout.leakage`): runs that repeat a training episode are named in one
+line on stderr and in ``report.json``'s ``leakage``; with ``strict`` the evaluation is
+refused instead (:class:`~cildrive.rollout.leakage.LeakageError`), nothing written.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
+import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,8 +38,10 @@ from cildrive.rollout.evaluate import (
     run_evaluation,
 )
 from cildrive.rollout.harness import EpisodeResult
+from cildrive.rollout.leakage import assess_checkpoint
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
+from cildrive.sim.scene_io import load_scene
 from cildrive.viz.report import evaluation_markdown, save_trajectory_figure
 
 
@@ -58,25 +64,40 @@ def evaluate(
     sim_overrides: dict[str, Any] | None = None,
     purpose_config: PurposeConfig | None = None,
     progress: bool = True,
+    strict: bool = False,
+    warn: Callable[[str], None] | None = None,
     **driver_options: Any,
 ) -> tuple[dict[str, Any], Path]:
     """Run the evaluation and write its reports; returns (report, report.json's path).
 
     The arguments are :func:`cildrive.rollout.evaluate.run_evaluation`'s, plus
-    ``out_dir`` and ``force`` (replace an existing report).
+    ``out_dir``, ``force`` (replace an existing report), ``strict`` (refuse runs that
+    repeat training episodes, see the module docstring) and ``warn`` (where the leakage
+    line goes; default: stderr).
     """
     out = Path(out_dir) / REPORT_NAME
     if out.exists() and not force:
         raise CildriveError(f"{out}: exists; pass --force to overwrite it")
     if out.parent.exists() and not out.parent.is_dir():
         raise CildriveError(f"{out.parent}: exists and is not a folder")
+    leakage = assess_checkpoint(
+        checkpoint, load_scene(scene, need_starts=True), seed, range(runs),
+        driver="expert" if checkpoint is None and predictor is None else "policy")
+    leakage.enforce(strict)
+    if leakage.message is not None:
+        (warn or _stderr)(leakage.message)
     ev = run_evaluation(scene, driver=driver, checkpoint=checkpoint, predictor=predictor,
                         runtime_config=runtime_config, device=device, decode=decode,
                         runs=runs, seed=seed, batch_size=batch_size, render=render,
                         sim_config=sim_config, sim_overrides=sim_overrides,
                         purpose_config=purpose_config, progress=progress, **driver_options)
+    ev.report["leakage"] = leakage.to_json()
     write_evaluation(ev.report, ev.results, ev.scene, out)
     return ev.report, out
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
 
 
 def write_evaluation(report: dict[str, Any], results: Sequence[EpisodeResult], scene: Scene,

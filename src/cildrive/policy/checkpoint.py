@@ -11,7 +11,10 @@ A checkpoint is a dict of plain values and tensors:
   ``purpose_order`` and ``branch_of_purpose``: which branch serves which driving purpose;
 * ``model``: the network's state dict; ``epoch`` (finished epochs), ``metrics`` (the
   validation metrics of that epoch), ``history`` (every epoch's metrics);
-* for resuming: ``optimizer``, ``scheduler``, ``best_metric`` and ``step``.
+* for resuming: ``optimizer``, ``scheduler``, ``best_metric`` and ``step``;
+* ``data_provenance`` (optional; absent in checkpoints written before it existed): the
+  episodes the weights were trained on, by scene content, seed and run
+  (:mod:`cildrive.data.provenance`; read it with :func:`read_provenance`).
 
 Files are written atomically (a temporary file, then a rename), so a crash never leaves a
 half-written checkpoint in place of a good one.
@@ -84,8 +87,27 @@ def load_checkpoint(path: str | os.PathLike[str],
     return ck
 
 
+def read_provenance(path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The ``data_provenance`` of a checkpoint file; None for one written without it.
+
+    Only its type is checked here (this layer does not know the data layer's schema):
+    :func:`cildrive.data.provenance.check_provenance` checks the contents.
+    """
+    return checkpoint_provenance(load_checkpoint(path))
+
+
+def checkpoint_provenance(ck: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``data_provenance`` of a loaded checkpoint (None: unknown, an old checkpoint)."""
+    value = ck.get("data_provenance")
+    return value if isinstance(value, dict) else None
+
+
 def _check_contents(ck: dict[str, Any], file: str) -> None:
     """The types and ranges of what a checkpoint holds, each refused with its key."""
+    prov = ck.get("data_provenance")
+    if prov is not None and not isinstance(prov, dict):
+        raise CheckpointError(f"must be a mapping, got {type(prov).__name__}", file=file,
+                              key="data_provenance")
     for key in ("config", "model", "steering_bins", "branch_of_purpose"):
         if not isinstance(ck[key], dict):
             raise CheckpointError(f"must be a mapping, got {type(ck[key]).__name__}",

@@ -32,13 +32,20 @@ from cildrive.sim.config import SimConfig
 
 T = TypeVar("T")
 
+# Root seeds by purpose (docs/evaluation.md, "Leakage"): collections use seeds below
+# 1_000_000, evaluations seeds from there on, so that no default evaluation repeats a
+# recorded episode (run r of one seed is the same episode in collect and evaluate).
+COLLECTION_SEEDS = range(0, 1_000_000)
+EVALUATION_SEEDS = range(1_000_000, 2_000_000)
+DEFAULT_EVALUATION_SEED = EVALUATION_SEEDS.start
+
 
 @dataclass(frozen=True, kw_only=True)
 class EvaluationConfig:
     """What ``cildrive evaluate`` runs, besides the driver and the scene."""
 
     runs: int = 100  # seeded episodes
-    seed: int = 0  # root seed of all runs
+    seed: int = DEFAULT_EVALUATION_SEED  # root seed of all runs (the evaluation range)
     batch_size: int = 16  # vehicles driven together (does not change results)
     render: bool | None = None  # None: only for drivers that look at the camera
     sim: SimConfig = field(default_factory=evaluation_sim_config)  # perturbed starts

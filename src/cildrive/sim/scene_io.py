@@ -18,6 +18,7 @@ The format is described for users in ``docs/scenes.md``.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import math
@@ -535,6 +536,21 @@ def scene_to_yaml(scene: Scene) -> str:
     body = yaml.safe_dump(scene_to_dict(scene), sort_keys=False, default_flow_style=None,
                           width=100)
     return header + body
+
+
+def scene_text_digest(text: str) -> str:
+    """The SHA-256 (hex) of a scene's YAML text as UTF-8: what a dataset stores per scene."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def scene_digest(scene: Scene) -> str:
+    """The content hash of a scene: :func:`scene_text_digest` of :func:`scene_to_yaml`.
+
+    The dataset writer stores this for every scene it records in; evaluation recomputes
+    it from the scene it drives, so equal digests mean the same scene content (a scene
+    loaded from its name, from a dumped file or from a dataset hashes alike).
+    """
+    return scene_text_digest(scene_to_yaml(scene))
 
 
 def dump_scene(scene: Scene, path: str | os.PathLike[str], *, force: bool = False) -> Path:

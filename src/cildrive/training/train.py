@@ -11,10 +11,13 @@ uninterrupted run would (same order, same dropout masks, same optimizer state).
 
 Outputs in ``--out``: ``last.pt`` (everything needed to resume), ``best.pt`` (lowest
 validation loss), ``epoch_NNN.pt`` (weights of each epoch), ``metrics.csv``,
-``tensorboard/`` (event files), ``data_report.json`` (frames and classes per purpose) and
-``config.yaml``. Under ``torchrun`` (environment variable ``WORLD_SIZE`` > 1) it runs
-distributed data parallel, with the gloo backend on the CPU and NCCL on GPUs; rank 0
-validates and writes.
+``tensorboard/`` (event files), ``data_report.json`` (frames and classes per purpose, and
+the data's provenance) and ``config.yaml``. Every checkpoint carries ``data_provenance``:
+the episodes of its ``--data`` files by scene content, seed and run, united with the
+provenance of the ``train.init_from`` checkpoint (so a DAgger round's checkpoint knows
+the earlier rounds' data; :mod:`cildrive.data.provenance`). Under ``torchrun``
+(environment variable ``WORLD_SIZE`` > 1) it runs distributed data parallel, with the
+gloo backend on the CPU and NCCL on GPUs; rank 0 validates and writes.
 """
 
 from __future__ import annotations
@@ -38,8 +41,14 @@ from tqdm import tqdm
 
 from cildrive.core.errors import CheckpointError, ConfigError, DatasetError
 from cildrive.core.purposes import PURPOSE_ORDER
+from cildrive.data.provenance import (
+    check_provenance,
+    dataset_provenance,
+    merge_provenance,
+)
+from cildrive.data.reader import open_dataset
 from cildrive.policy.bins import SteeringBins
-from cildrive.policy.checkpoint import load_checkpoint
+from cildrive.policy.checkpoint import checkpoint_provenance, load_checkpoint
 from cildrive.policy.device import autocast, autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import BranchedPolicy
@@ -248,11 +257,12 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
                          progress=progress and dist.rank == 0)
     train_eps, val_eps = split_episodes(frames.num_episodes, cfg.data.val_fraction,
                                         cfg.train.seed)
+    provenance = _data_provenance(data, cfg, ck)
     if ck is None:
         files.claim(force=force)
     try:
         return _train(frames, train_eps, val_eps, cfg, files, dist, device, bins, ck,
-                      start_epoch, progress, say)
+                      start_epoch, progress, say, provenance)
     except BaseException:
         files.abandon()  # a new run that saved no epoch leaves nothing behind
         raise
@@ -261,11 +271,12 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 def _train(frames: FrameTable, train_eps: np.ndarray, val_eps: np.ndarray, cfg: TrainConfig,
            files: RunFiles, dist: _Distributed, device: torch.device, bins: SteeringBins,
            ck: dict[str, Any] | None, start_epoch: int, progress: bool,
-           say: Callable[[str], None]) -> TrainResult:
+           say: Callable[[str], None], provenance: dict[str, Any]) -> TrainResult:
     """The loop of :func:`train`, once the data is loaded and the run folder claimed."""
     train_idx = np.flatnonzero(np.isin(frames.episode, train_eps))
     val_idx = np.flatnonzero(np.isin(frames.episode, val_eps))
     report = data_report(frames, train_idx, val_idx, bins)
+    report["data_provenance"] = provenance
     if dist.rank == 0:
         say(format_data_report(report))
         files.write_json("data_report.json", report)
@@ -298,7 +309,7 @@ def _train(frames: FrameTable, train_eps: np.ndarray, val_eps: np.ndarray, cfg: 
             f"{f' x {dist.world} processes' if dist.active else ''}, "
             f"precision {stepper.dtype or torch.float32}")
     state_extra = {"camera_hw": list(frames.camera_hw), "steering_bins": bins.to_dict(),
-                   "config": cfg.to_dict()}
+                   "config": cfg.to_dict(), "data_provenance": provenance}
     for epoch in range(start_epoch, cfg.optim.epochs):
         t0 = time.perf_counter()
         row = _run_epoch(stepper, frames, train_idx, cfg, bins, device, epoch, dist,
@@ -363,6 +374,26 @@ def _epoch_line(row: dict[str, Any], epochs: int) -> str:
                  f"within one class {100 * row['val_within1']:.1f} %, |error| "
                  f"{row['val_mae_deg']:.1f} deg")
     return text + f" ({row['images_per_s']:.0f} images/s)"
+
+
+def _data_provenance(data: Sequence[str | os.PathLike[str]], cfg: TrainConfig,
+                     ck: dict[str, Any] | None) -> dict[str, Any]:
+    """What the run's checkpoints record of their training data (see the module
+    docstring); a resumed run keeps what its checkpoint recorded."""
+    stored = checkpoint_provenance(ck) if ck is not None else None
+    if stored is not None:
+        return stored
+    own = []
+    for path in data:
+        with open_dataset(path) as ds:
+            own.append(dataset_provenance(ds))
+    init = cfg.train.init_from
+    if not init:
+        return merge_provenance(own)
+    inherited = checkpoint_provenance(load_checkpoint(init))
+    if inherited is not None:
+        check_provenance(inherited, file=str(init), error=CheckpointError)
+    return merge_provenance(own, [inherited], [str(init)])
 
 
 def _init_weights(model: torch.nn.Module, path: str) -> None:
