@@ -38,16 +38,16 @@ from cildrive.training.config import load_config
 from cildrive.training.train import train
 from support import TINY_SET
 
-FAST = ["--runs", "4", "--route-length", "20", "--batch-size", "4", "--no-progress"]
+FAST = ["--route-length", "10", "--batch-size", "4", "--no-progress"]  # a few steps a run
 
 
 def _scene_file(dataset: Path) -> Path:
     return dataset.parent / "junction.yaml"  # where conftest's tiny_dataset dumped it
 
 
-def _evaluate(tmp: Path, checkpoint: Path, scene: Path, *extra: str) -> int:
+def _evaluate(tmp: Path, checkpoint: Path, scene: Path, *extra: str, runs: int = 1) -> int:
     return main(["evaluate", "--checkpoint", str(checkpoint), "--scene", str(scene),
-                 "--out", str(tmp), *FAST, *extra])
+                 "--out", str(tmp), "--runs", str(runs), *FAST, *extra])
 
 
 # ------------------------------------------------------------------------------ pieces
@@ -111,7 +111,7 @@ def test_check_runs_matches_scene_content_seed_and_run(tiny_dataset: Path,
     assert check_runs(None, scene, 0, range(100)) == []
     unknown = assess(None, scene, 0, range(3), source="old.pt")
     assert not unknown.checked and unknown.to_json()["repeated_runs"] == []
-    with pytest.raises(LeakageError, match="old.pt records no training-data provenance"):
+    with pytest.raises(LeakageError, match=r"old\.pt records no training-data provenance"):
         unknown.enforce(strict=True)
     unknown.enforce(strict=False)
 
@@ -121,7 +121,7 @@ def test_evaluate_at_the_collection_seed_warns_and_strict_refuses(
         tiny_dataset: Path, tiny_run: Path, tmp_path: Path,
         capsys: pytest.CaptureFixture[str]) -> None:
     ck, scene = tiny_run / "best.pt", _scene_file(tiny_dataset)
-    assert _evaluate(tmp_path / "leaky", ck, scene, "--seed", "0") == 0
+    assert _evaluate(tmp_path / "leaky", ck, scene, "--seed", "0", runs=4) == 0
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
     sha = scene_digest(load_scene(scene))[:8]
     assert err == [f"warning: 3 of 4 runs repeat training episodes of {ck} (scene junction "
@@ -131,7 +131,7 @@ def test_evaluate_at_the_collection_seed_warns_and_strict_refuses(
     assert report["leakage"]["repeated_runs"] == [0, 1, 2]
     assert "runs 0-2" in report["leakage"]["note"]
 
-    assert _evaluate(tmp_path / "strict", ck, scene, "--seed", "0", "--strict") == 2
+    assert _evaluate(tmp_path / "strict", ck, scene, "--seed", "0", "--strict", runs=4) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("cildrive: error: evaluate --strict: 3 of 4 runs repeat ")
     assert "\n" not in err and not (tmp_path / "strict").exists()
@@ -165,19 +165,20 @@ def test_an_old_checkpoint_without_provenance_loads_and_says_unknown(
 
 def test_the_expert_is_not_checked_and_never_refused(tmp_path: Path) -> None:
     assert main(["evaluate", "--scene", "narrow_track", "--out", str(tmp_path / "e"),
-                 "--seed", "0", "--strict", *FAST]) == 0
+                 "--seed", "0", "--strict", "--runs", "2", *FAST]) == 0
     leakage = json.loads((tmp_path / "e" / "report.json").read_text())["leakage"]
     assert leakage == {"checked": False, "repeated_runs": [],
                        "note": "the expert is not trained on recorded data"}
 
 
 # ------------------------------------------------------------------------------ DAgger
+@pytest.mark.slow  # a policy-driven collection and a training run: ~40 s on two cores
 def test_a_dagger_round_records_identity_and_inherits_provenance(
         tiny_dataset: Path, tiny_run: Path, tmp_path: Path) -> None:
     scene = _scene_file(tiny_dataset)
     dagger = tmp_path / "dagger1.h5"
     collect(CollectRequest(scenes=(str(scene),), episodes=2, seed=5, out=str(dagger),
-                           route_length_m=20.0, width=96, height=32, progress=False,
+                           route_length_m=10.0, width=96, height=32, progress=False,
                            checkpoint=str(tiny_run / "best.pt")))
     with open_dataset(dagger) as ds:  # the learner drove: the same identity is recorded
         assert ds.scene_sha256(0) == scene_digest(load_scene(scene))
@@ -192,18 +193,15 @@ def test_a_dagger_round_records_identity_and_inherits_provenance(
     sc = load_scene(scene)
     assert check_runs(prov, sc, 0, range(10)) == [0, 1, 2]  # round 0's data
     assert check_runs(prov, sc, 5, range(10)) == [0, 1]  # this round's
-    # round 2 trained only on its new file still knows both earlier rounds
-    cfg2 = load_config("cpu", [*TINY_SET, f"train.init_from={result.best_checkpoint}"])
-    again = train([dagger], cfg2, tmp_path / "round2", progress=False,
-                  say=lambda _line: None)
-    prov2 = read_provenance(again.best_checkpoint)
-    assert prov2 is not None and prov2["datasets"] == prov["datasets"]
 
 
-def test_merging_notes_an_init_checkpoint_of_unknown_data() -> None:
+def test_merging_keeps_earlier_rounds_and_notes_unknown_data() -> None:
     own = {"path": "b.h5", "episodes_sha256": "b" * 64, "num_episodes": 1, "unidentified": 0,
            "episodes": [{"scene": "s", "scene_sha256": "c" * 64, "seed_entropy": 3,
                          "runs": [[0, 0]]}]}
+    round1 = merge_provenance([dict(own, path="a.h5", episodes_sha256="a" * 64)])
+    round2 = merge_provenance([own], [round1], ["r1.pt"])  # trained on b.h5 only
+    assert [d["path"] for d in round2["datasets"]] == ["a.h5", "b.h5"]
     merged = merge_provenance([own], [None], ["old.pt"])
     assert merged["unknown"] == ["old.pt"] and merged["datasets"] == [own]
     assert merge_provenance([own], [merged])["unknown"] == ["old.pt"]  # carried on
