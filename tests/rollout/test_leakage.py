@@ -76,8 +76,8 @@ def test_the_stored_scene_hash_is_the_scenes_digest(tiny_dataset: Path,
         assert {ds.episode(e)["seed_entropy"] for e in range(3)} == {0}
         assert [ds.episode(e)["spawn_key"] for e in range(3)] == [(0,), (1,), (2,)]
     # a built-in scene hashes alike by name and as a dumped file
-    dumped = dump_scene(load_scene("parking_lot"), tmp_path / "lot.yaml")
-    assert scene_digest(load_scene(dumped)) == scene_digest(load_scene("parking_lot"))
+    dumped = dump_scene(load_scene("narrow_track"), tmp_path / "track.yaml")
+    assert scene_digest(load_scene(dumped)) == scene_digest(load_scene("narrow_track"))
 
 
 def test_a_checkpoint_carries_its_datas_provenance(tiny_dataset: Path, tiny_run: Path) -> None:
@@ -136,7 +136,12 @@ def test_evaluate_at_the_collection_seed_warns_and_strict_refuses(
     assert err.startswith("cildrive: error: evaluate --strict: 3 of 4 runs repeat ")
     assert "\n" not in err and not (tmp_path / "strict").exists()
 
-    # the default seed is an evaluation seed: nothing repeats, --strict lets it run
+
+@pytest.mark.slow  # one more policy evaluation; check_runs covers the rule unmarked
+def test_evaluate_at_the_default_seed_is_clean_and_strict_lets_it_run(
+        tiny_dataset: Path, tiny_run: Path, tmp_path: Path,
+        capsys: pytest.CaptureFixture[str]) -> None:
+    ck, scene = tiny_run / "best.pt", _scene_file(tiny_dataset)
     assert _evaluate(tmp_path / "clean", ck, scene, "--strict") == 0
     assert "warning" not in capsys.readouterr().err
     report = json.loads((tmp_path / "clean" / "report.json").read_text())
