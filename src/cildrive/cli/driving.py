@@ -175,8 +175,9 @@ def add_commands(sub: Any) -> None:
                        "purpose and steering")
     _driver_options(q)
     q.add_argument("-o", "--output", required=True, help="the .mp4 or .gif to write")
-    q.add_argument("--seed", type=non_negative_int, default=0,
-                   help="root seed, as for evaluate: run R here is run R there")
+    q.add_argument("--seed", type=non_negative_int, default=1_000_000,
+                   help="root seed, as for evaluate (the same default, the first evaluation "
+                        "seed): run R here is run R there")
     q.add_argument("--run", type=int, default=0, help="which run of that seed (from 0)")
     q.add_argument("--scale", type=int, default=2, help="camera image magnification")
     add_start_options(q)

@@ -10,7 +10,6 @@ neighbours 100 ms apart would leak into training).
 
 from __future__ import annotations
 
-import hashlib
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -21,6 +20,7 @@ import torch
 from tqdm import tqdm
 
 from cildrive.core.errors import DatasetError
+from cildrive.data.provenance import episodes_digest
 from cildrive.data.reader import Dataset, open_dataset
 from cildrive.policy.preprocess import resize_images
 
@@ -88,7 +88,7 @@ def source_of(d: Dataset) -> dict[str, Any]:
     """What identifies one dataset of a run (``data_report.json``'s ``sources``)."""
     return {"path": str(d.path), "frames": d.num_frames, "episodes": d.num_episodes,
             "scenes": d.scene_names,
-            "episodes_sha256": hashlib.sha256(d.episodes.tobytes()).hexdigest()}
+            "episodes_sha256": episodes_digest(d)}
 
 
 def describe_sources(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, Any]]:
