@@ -1,8 +1,8 @@
 """How an episode stands or ended: one enum for the simulator, the harness, reports and files.
 
 The integer values are the codes stored in a dataset's ``episodes`` table
-(``docs/dataset.md``): 0 success, 1 crash, 2 timeout. ``RUNNING`` (-1) exists only while
-an episode is being driven and is never written.
+(``docs/dataset.md``): 0 success, 1 crash, 2 timeout, 3 route deviation. ``RUNNING`` (-1)
+exists only while an episode is being driven and is never written.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ class Outcome(enum.IntEnum):
     SUCCESS = 0  # the route was finished without a crash
     CRASH = 1  # a collision with an obstacle or the drivable edge
     TIMEOUT = 2  # neither, within the time limit
+    ROUTE_DEVIATION = 3  # left the planned route: a wrong exit, or onto a road off the route
 
     @property
     def label(self) -> str:
@@ -37,5 +38,6 @@ class Outcome(enum.IntEnum):
         return cls(int(value))
 
 
-ENDED: tuple[Outcome, ...] = (Outcome.SUCCESS, Outcome.CRASH, Outcome.TIMEOUT)
+ENDED: tuple[Outcome, ...] = (Outcome.SUCCESS, Outcome.CRASH, Outcome.TIMEOUT,
+                              Outcome.ROUTE_DEVIATION)
 OUTCOME_NAMES: tuple[str, ...] = tuple(o.label for o in ENDED)  # index = on-disk code

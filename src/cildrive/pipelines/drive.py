@@ -30,6 +30,7 @@ from cildrive.rollout.drivers import (
     policy_camera,
     resolve_driver,
 )
+from cildrive.rollout.evaluate import describe_deviation
 from cildrive.rollout.harness import Driver, EpisodeResult, evaluation_sim_config, run_episodes
 from cildrive.sim.config import SimConfig
 from cildrive.sim.scene import Scene
@@ -65,6 +66,9 @@ def describe(result: EpisodeResult) -> str:
                 else "off the drivable area")
         return (f"{head} {what} at ({c['x']:.1f}, {c['y']:.1f}) after "
                 f"{result.duration_s:.1f} s, {result.distance_m:.1f} m")
+    if result.outcome == Outcome.ROUTE_DEVIATION.label:
+        return (f"{head}: {describe_deviation(result.deviation)}, "
+                f"{result.distance_m:.1f} m driven")
     return (f"{head} after {result.duration_s:.1f} s, {result.distance_m:.1f} m, route "
             f"completion {100 * result.route_completion:.0f} %")
 

@@ -6,7 +6,7 @@ the output folder:
 * ``report.json``: the report (metrics, every run, what made it; see
   :mod:`cildrive.rollout.evaluate` and ``docs/evaluation.md``), written last, so its
   presence means the others are complete; ``files`` names the other two;
-* ``report.md``: the metrics as a table, the figure, the crashes
+* ``report.md``: the metrics as a table, the figure, the crashes and route deviations
   (:func:`cildrive.viz.report.evaluation_markdown`);
 * ``trajectories.png``: the paper's figure 2 for these runs
   (:func:`cildrive.viz.report.plot_trajectories`).
@@ -84,7 +84,7 @@ def write_evaluation(report: dict[str, Any], results: Sequence[EpisodeResult], s
     """The figure, report.md, then report.json (last: it vouches for the other two)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     title = (f"{report['scene']}: {report['driver']}, {report['runs']} runs, "
-             f"{report['crashes']} crashes")
+             f"{report['crashes']} crashes, {report.get('route_deviations', 0)} route deviations")
     save_trajectory_figure(scene, results, path.parent / FIGURE_NAME, title=title)
     write_text_atomic(path.parent / MARKDOWN_NAME, evaluation_markdown(report,
                                                                       figure=FIGURE_NAME))

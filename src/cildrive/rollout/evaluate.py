@@ -6,19 +6,24 @@ returns the report: the metrics (:func:`metrics`), each run's summary and what m
 It writes nothing; ``cildrive evaluate`` (:func:`cildrive.pipelines.evaluate.evaluate`)
 writes the report files described there and in ``docs/evaluation.md``.
 
-The metrics: ``runs``, ``successes``, ``crashes``, ``timeouts``, ``success_rate``,
-``crash_rate``, ``timeout_rate``, ``crashes_by_kind`` (obstacle or edge),
+The metrics: ``runs``, ``successes``, ``crashes``, ``timeouts``, ``route_deviations``,
+``success_rate``, ``crash_rate``, ``timeout_rate``, ``route_deviation_rate``,
+``command_accuracy`` (correct over decided crossings, pooled over runs; None without a
+decided crossing), ``command_accuracy_by_purpose`` (per commanded purpose: commanded,
+correct, accuracy), ``command_confusion`` (commanded -> taken -> count),
+``crashes_by_kind`` (obstacle or edge),
 ``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
 ``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance of
 the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``,
 ``steering_smoothness`` [deg/s] (the mean absolute rate of change of the commanded
 steering-wheel angle: the sum over all runs of ``|theta_k+1 - theta_k|`` over their
 driven time), ``mean_duration_s``. ``per_run`` holds each run's seed and run id, start,
-outcome, crash (what was hit, where, when), distance, duration, route completion, lateral
-error, clearances and steering smoothness. What made it: scene name, source and the scene
-itself (``scene_definition``, in the scene file format), driver, ``checkpoint`` (the
-predictor's ``info``, for a learned policy), every config (the policy's runtime under
-``config.driver``), the seed, the code version
+outcome, crash (what was hit, where, when), deviation (where the route was left, at
+which zone, the command given there, the road taken), crossings, distance, duration,
+route completion, lateral error, clearances and steering smoothness. What made it: scene
+name, source and the scene itself (``scene_definition``, in the scene file format),
+driver, ``checkpoint`` (the predictor's ``info``, for a learned policy), every config (the
+policy's runtime under ``config.driver``), the seed, the code version
 (:func:`cildrive.core.provenance.code_version`), the wall time.
 
 Drivers are built by name by :func:`cildrive.rollout.drivers.make_driver`.
@@ -57,6 +62,7 @@ from cildrive.sim.scene_io import load_scene, scene_to_dict
 REPORT_NAME = "report.json"
 MARKDOWN_NAME = "report.md"
 FIGURE_NAME = "trajectories.png"  # the paper's figure 2 for these runs
+COMMAND_PURPOSES = ("straight", "left", "right")  # the commands given at intersections
 REPORT_SCHEMA = "cildrive.evaluation/1"
 
 
@@ -90,14 +96,18 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     def mean(values: list[float]) -> float | None:
         return sum(values) / len(values) if values else None
 
+    deviations = outcomes[Outcome.ROUTE_DEVIATION.label]
     return {
         "runs": n,
         "successes": outcomes[Outcome.SUCCESS.label],
         "crashes": outcomes[Outcome.CRASH.label],
         "timeouts": outcomes[Outcome.TIMEOUT.label],
+        "route_deviations": deviations,
         "success_rate": rate(outcomes[Outcome.SUCCESS.label]),
         "crash_rate": rate(outcomes[Outcome.CRASH.label]),
         "timeout_rate": rate(outcomes[Outcome.TIMEOUT.label]),
+        "route_deviation_rate": rate(deviations),
+        **command_metrics(results),
         "crashes_by_kind": dict(Counter(str(c.get("kind")) for c in crashes)),
         "crashes_by_obstacle_kind": dict(Counter(str(c["obstacle_kind"]) for c in crashes
                                                  if c.get("obstacle_kind"))),
@@ -110,6 +120,32 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "steering_smoothness": steering_smoothness(results),  # [deg/s]
         "mean_duration_s": mean([r.duration_s for r in results]),
     }
+
+
+def command_metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
+    """Commanded against taken over the decided crossings of all runs.
+
+    A crossing is decided when the car left the zone (``correct`` is not None).
+    ``command_accuracy`` is correct / decided (None when none was decided);
+    ``command_accuracy_by_purpose`` gives, for straight, left and right, how many decided
+    crossings had that command, how many were correct and their ratio (None for 0);
+    ``command_confusion`` counts ``{commanded: {taken: n}}``.
+    """
+    decided = [c for r in results for c in r.crossings if c.get("correct") is not None]
+    by_purpose: dict[str, dict[str, Any]] = {}
+    for purpose in COMMAND_PURPOSES:
+        mine = [c for c in decided if c["commanded"] == purpose]
+        k = sum(bool(c["correct"]) for c in mine)
+        by_purpose[purpose] = {"commanded": len(mine), "correct": k,
+                               "accuracy": k / len(mine) if mine else None}
+    confusion: dict[str, dict[str, int]] = {p: {} for p in COMMAND_PURPOSES}
+    for c in decided:
+        row = confusion.setdefault(c["commanded"], {})
+        row[c["taken"]] = row.get(c["taken"], 0) + 1
+    correct = sum(bool(c["correct"]) for c in decided)
+    return {"command_accuracy": correct / len(decided) if decided else None,
+            "command_accuracy_by_purpose": by_purpose,
+            "command_confusion": confusion}
 
 
 def run_summary(result: EpisodeResult) -> dict[str, Any]:
@@ -232,7 +268,7 @@ def format_summary(report: dict[str, Any]) -> str:
     lines = [
         f"{report['scene']} / {report['driver']}: {report['runs']} runs (seed "
         f"{report['seed']}): {report['successes']} succeeded, {report['crashes']} crashed, "
-        f"{report['timeouts']} timed out",
+        f"{report.get('route_deviations', 0)} left the route, {report['timeouts']} timed out",
         f"  success rate {pct(report['success_rate'])}, crash rate "
         f"{pct(report['crash_rate'])}, route completion {pct(report['route_completion'])}",
         f"  mean |lateral error| {metres(report['mean_abs_lateral_error_m'])}, "
@@ -242,6 +278,8 @@ def format_summary(report: dict[str, Any]) -> str:
     ]
     if report.get("steering_smoothness") is not None:
         lines[1] += f", steering {report['steering_smoothness']:.1f} deg/s"
+    if report.get("command_accuracy") is not None:
+        lines[1] += f", command accuracy {pct(report['command_accuracy'])}"
     for r in report["per_run"]:
         if r["outcome"] == Outcome.CRASH.label:
             c = r["crash"] or {}
@@ -249,4 +287,20 @@ def format_summary(report: dict[str, Any]) -> str:
             lines.append(f"  run {r['run_id']} ({r['start']}): crash into {what} at "
                          f"({c.get('x', 0.0):.1f}, {c.get('y', 0.0):.1f}) after "
                          f"{c.get('time_s', 0.0):.1f} s")
+        elif r["outcome"] == Outcome.ROUTE_DEVIATION.label:
+            what = describe_deviation(r["deviation"])
+            lines.append(f"  run {r['run_id']} ({r['start']}): {what}")
     return "\n".join(lines)
+
+
+def describe_deviation(d: dict[str, Any] | None) -> str:
+    """One phrase on a deviation: what, where, at which zone, command given, road taken."""
+    if not d:
+        return "left the route"
+    what = "wrong exit" if d.get("kind") == "wrong_exit" else "off the route"
+    zone = d.get("intersection")
+    at = f" at {zone}" if zone else ""
+    command = f" (command {d['command']})" if d.get("command") else ""
+    return (f"{what}{at}{command} onto {d.get('road_taken')} instead of "
+            f"{d.get('road_expected')} at ({d.get('x') or 0.0:.1f}, {d.get('y') or 0.0:.1f}) "
+            f"after {d.get('time_s') or 0.0:.1f} s")

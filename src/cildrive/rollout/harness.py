@@ -17,6 +17,11 @@ Per slot, the global planner plans the route the env reset drew, and a
 env's purpose provider, so ``obs["purpose"]`` is the paper's ``d``. With a
 :class:`~cildrive.expert.noise.NoiseConfig`, steering noise is added to what the car
 executes; the driver's own (clean) steering stays the label.
+
+The simulator decides when a car left its route (:mod:`cildrive.sim.route_check`); the
+harness adds what only the plan knows: the command given at each intersection zone the
+car reached, against the way it took (:func:`crossing_record`), and the command at the
+zone of a deviation.
 """
 
 from __future__ import annotations
@@ -36,7 +41,7 @@ from tqdm import tqdm
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.expert.noise import NoiseConfig, SteeringNoise
-from cildrive.navigation.planner import GlobalPlanner, Plan
+from cildrive.navigation.planner import GlobalPlanner, Plan, command_for, wrap_angle
 from cildrive.navigation.purpose import PurposeConfig, PurposeSelector
 from cildrive.sim.batch import DriveBatch
 from cildrive.sim.config import SimConfig
@@ -83,7 +88,7 @@ class EpisodeResult:
     seed: int  # the root seed; the run's generators come from SeedSequence(seed).spawn(runs)
     scene: str
     start: str  # the scene's start id
-    outcome: str  # an ended Outcome's label: "success", "crash" or "timeout"
+    outcome: str  # an ended Outcome's label: "success", "crash", "timeout", "route_deviation"
     crash: dict[str, Any] | None  # kind, obstacle_id, obstacle_kind, x, y, time_s
     route_length_m: float
     route_completion: float  # progress / route length, in [0, 1]; 1 for a success
@@ -102,6 +107,12 @@ class EpisodeResult:
     speed_mps: np.ndarray = field(repr=False)  # (T,)
     steer_label_wheel_deg: np.ndarray = field(repr=False)  # (T,) what the driver wanted
     steer_applied_wheel_deg: np.ndarray = field(repr=False)  # (T,) what the car executed
+    # The simulator's deviation dict plus "command" (the command given at its zone); None
+    # unless the outcome is route_deviation.
+    deviation: dict[str, Any] | None = None
+    # One entry per crossing of the plan the car reached, in route order: intersection,
+    # commanded, taken (None: the run ended inside the zone), correct (None likewise).
+    crossings: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def steering(self) -> np.ndarray:
@@ -119,7 +130,72 @@ class EpisodeResult:
             out[key] = round(v, 4) if isinstance(v, float) else v
         out["spawn_key"] = [self.run_id]
         out["final_pose"] = [round(float(v), 4) for v in self.final_pose]
+        out["deviation"] = (None if self.deviation is None else
+                            {k: round(v, 4) if isinstance(v, float) else v
+                             for k, v in self.deviation.items()})
+        out["crossings"] = [dict(c) for c in self.crossings]
         return out
+
+
+def crossing_record(plan: Plan, passes: Sequence[dict[str, Any]], zone_now: str | None,
+                    progress_m: float) -> list[dict[str, Any]]:
+    """The crossings of ``plan`` a car reached, in order, with the way it took at each.
+
+    ``passes`` are the zones the car left, in order (``RouteCheck.passes``), ``zone_now``
+    the zone it ended in (or None) and ``progress_m`` its final progress [m]. Each plan
+    crossing is matched to the car's next pass of the same zone. A pass by the exit the
+    route expects (or, where the simulator expected none, one whose heading change gives
+    the commanded purpose) is ``correct`` and its ``taken`` is the commanded purpose; a
+    wrong exit's ``taken`` is :func:`command_for` of the heading change from the zone's
+    entry (the route's heading there) to the road the car left by. A crossing the car is
+    inside when the run ends has ``taken`` and ``correct`` None; one the car's point never
+    entered counts as passed when its progress went beyond the zone's exit. The list
+    stops at the first crossing not passed correctly.
+    """
+    out: list[dict[str, Any]] = []
+    p = 0
+    for c in plan.crossings:
+        zid, commanded = c.intersection.id, c.command.name.lower()
+        entry: dict[str, Any] = {"intersection": zid, "commanded": commanded,
+                                 "taken": None, "correct": None}
+        q = next((k for k in range(p, len(passes)) if passes[k]["intersection"] == zid), None)
+        if q is not None:
+            p = q + 1
+            pa = passes[q]
+            taken = commanded
+            if pa["correct"] is not True and pa.get("exit_heading_rad") is not None:
+                change = float(wrap_angle(pa["exit_heading_rad"] - c.entry_heading_rad))
+                taken = command_for(change).name.lower()
+            correct = pa["correct"] if pa["correct"] is not None else taken == commanded
+            entry.update(taken=taken if not correct else commanded, correct=bool(correct))
+            out.append(entry)
+            if not correct:
+                break
+        elif zone_now == zid:
+            out.append(entry)
+            break
+        elif progress_m >= c.exit_arc_m:
+            entry.update(taken=commanded, correct=True)
+            out.append(entry)
+        else:
+            break
+    return out
+
+
+def deviation_record(deviation: dict[str, Any] | None,
+                     crossings: Sequence[dict[str, Any]]) -> dict[str, Any] | None:
+    """The simulator's deviation plus ``command``: the command given at its zone.
+
+    For a wrong exit, the zone whose exit was wrong; for off route, the last zone passed
+    (None when the car passed none, or the plan gave that zone no command).
+    """
+    if deviation is None:
+        return None
+    out = dict(deviation)
+    zone = out.get("intersection")
+    out["command"] = next((c["commanded"] for c in reversed(crossings)
+                           if c["intersection"] == zone), None) if zone is not None else None
+    return out
 
 
 def evaluation_sim_config(**overrides: Any) -> SimConfig:
@@ -154,7 +230,8 @@ def run_episodes(
     uint8 (what the driver saw), ``purpose`` (int), ``speed_mps``, ``pose`` (3,),
     ``steer_label_wheel_deg`` (the driver's clean steering), ``steer_applied_wheel_deg``
     and ``target_speed_mps`` (what the car executed, after noise), ``crashed`` (this step
-    ended in a crash), ``frame`` and ``time_s``. ``on_episode_end(run_id, result)`` is
+    ended in a crash), ``route_deviation`` (this step ended in a route deviation),
+    ``frame`` and ``time_s``. ``on_episode_end(run_id, result)`` is
     called as each run ends. ``run_ids`` drives only those of the ``runs`` runs (each with
     the same generators it would have in a full evaluation): for resuming and for
     splitting a collection over worker processes.
@@ -311,6 +388,7 @@ class _Loop:
             run = self.slots[i]
             assert run is not None
             crashed = bool(terminated[i] and b.outcome[i] == Outcome.CRASH)
+            deviated = bool(terminated[i] and b.outcome[i] == Outcome.ROUTE_DEVIATION)
             run.poses.append(poses[i])
             run.purposes.append(int(purposes[i]))
             run.speeds.append(float(speeds[i]))
@@ -329,6 +407,7 @@ class _Loop:
                     "steer_applied_wheel_deg": float(applied_deg[i]),
                     "target_speed_mps": float(target_mps[i]),
                     "crashed": crashed,
+                    "route_deviation": deviated,
                     "frame": len(run.poses) - 1,
                     "time_s": float(times[i]),
                 })
@@ -345,6 +424,10 @@ class _Loop:
         final = b.vehicles.poses()[i].copy()
         path = np.vstack([traj[:, :2], final[None, :2]])
         lateral = np.abs(np.array(run.lateral))
+        sel = self.purposes.selectors[i]
+        crossings = (crossing_record(sel.plan, b.route_check.passes(i),
+                                     b.route_check.current_zone(i), float(info["progress_m"]))
+                     if sel is not None else [])
         res = EpisodeResult(
             run_id=run.run_id, seed=self.seed, scene=self.env.scene.name,
             start=str(info["start"]), outcome=str(info["outcome"]),
@@ -366,6 +449,8 @@ class _Loop:
             speed_mps=np.array(run.speeds),
             steer_label_wheel_deg=np.array(run.label_deg),
             steer_applied_wheel_deg=np.array(run.applied_deg),
+            deviation=deviation_record(info["deviation"], crossings),
+            crossings=crossings,
         )
         self.results[run.run_id] = res
         if self.on_episode_end is not None:

@@ -10,6 +10,12 @@ footprint is checked for collisions after every physics step, and a vehicle that
 is frozen where it hit. Progress is the arc length of the vehicle's projection onto its
 route, tracked in a window around the last value so that routes that cross themselves
 are followed along the right branch.
+
+Episode ends, decided here and nowhere else: a crash (any physics step), then a route
+deviation (:mod:`cildrive.sim.route_check`, once per control step: a wrong exit of an
+intersection zone, or driving onto a road off the route), then success (progress within
+:data:`ROUTE_END_TOLERANCE_M` of the route's end), then the timeout. A vehicle that
+crashes in a step ends as a crash even if it also left its route in that step.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from cildrive.sim.camera import Appearance, Renderer
 from cildrive.sim.collision import CollisionWorld
 from cildrive.sim.config import ActionMode, SimConfig
 from cildrive.sim.roadgraph import RoadGraph, Route
+from cildrive.sim.route_check import RouteCheck
 from cildrive.sim.scene import Scene
 from cildrive.sim.vehicle import VehicleBatch
 
@@ -62,6 +69,7 @@ class DriveBatch:
         self.graph = RoadGraph(scene)
         self.vehicles = VehicleBatch(n, config.vehicle)
         self.collisions = CollisionWorld(scene)
+        self.route_check = RouteCheck(scene, n)
         self.renderer = Renderer(scene, config.camera, max_batch=n) if config.render else None
         cam = config.camera
         self.images = np.zeros((n, cam.height, cam.width, 3), dtype=np.uint8)
@@ -73,6 +81,7 @@ class DriveBatch:
         self.outcome = np.full(n, Outcome.RUNNING, dtype=np.int8)
         self.purpose = np.zeros(n, dtype=np.int64)
         self.crash: list[dict[str, Any] | None] = [None] * n
+        self.deviation: list[dict[str, Any] | None] = [None] * n
         self.start_id: list[str] = [""] * n
         self.purpose_provider: PurposeProvider | None = None
 
@@ -120,6 +129,8 @@ class DriveBatch:
             self.timeout_s[i] = cfg.timeout_for(route.length_m)
             self.outcome[i] = Outcome.RUNNING
             self.crash[i] = None
+            self.deviation[i] = None
+            self.route_check.reset(i, route, np.array([x, y]), float(self.progress_m[i]))
             if self.renderer is not None:
                 app = Appearance.random(rng) if cfg.randomize_appearance else Appearance.default()
                 self.renderer.set_appearance(i, app)
@@ -176,8 +187,9 @@ class DriveBatch:
             crash = self.crash[i]
             if crash is not None:
                 crash["time_s"] = float(self.time_s[i])
+        newly_deviated = self._check_route(stepped & ~newly_crashed)
         route_len = np.array([r.length_m if r is not None else math.inf for r in self.routes])
-        done_route = stepped & ~newly_crashed & (
+        done_route = stepped & ~newly_crashed & ~newly_deviated & (
             self.progress_m >= route_len - ROUTE_END_TOLERANCE_M
         )
         self.outcome[done_route] = Outcome.SUCCESS
@@ -188,8 +200,19 @@ class DriveBatch:
         self._update_purpose(np.flatnonzero(stepped))
         progress = np.where(stepped, self.progress_m - before, 0.0)
         reward = progress - cfg.crash_penalty * newly_crashed
-        return StepResult(reward=reward, terminated=newly_crashed | done_route,
+        return StepResult(reward=reward, terminated=newly_crashed | newly_deviated | done_route,
                           truncated=timed_out)
+
+    def _check_route(self, candidates: np.ndarray) -> np.ndarray:
+        """Route deviations of the ``candidates`` (N,) this step; (N,) bool."""
+        deviated = np.zeros(self.n, dtype=bool)
+        found = self.route_check.check(np.flatnonzero(candidates), self.vehicles.poses()[:, :2],
+                                       self.progress_m, self.lateral_m, self.time_s)
+        for i, dev in found.items():
+            self.deviation[i] = dev
+            self.outcome[i] = Outcome.ROUTE_DEVIATION
+            deviated[i] = True
+        return deviated
 
     def _update_progress(self, indices: np.ndarray) -> None:
         xy = self.vehicles.poses()[:, :2]
@@ -226,6 +249,7 @@ class DriveBatch:
             "outcome": Outcome(int(self.outcome[i])).label,
             "crashed": self.crash[i] is not None,
             "crash": self.crash[i],
+            "deviation": self.deviation[i],
             "start": self.start_id[i],
             "purpose": int(self.purpose[i]),
         }

@@ -3,7 +3,8 @@
 :class:`OverlayFrames` composes, for each harness step, one video frame:
 
 * on top, the camera image the driver saw (magnified ``scale`` times), with a red border
-  and the word CRASH on the step that ended in a crash;
+  and the word CRASH on the step that ended in a crash, a magenta border and OFF ROUTE on
+  the step that ended in a route deviation;
 * below on the left, a top-down inset of the whole scene (:class:`MapInset`): the planned
   route in cyan, the path driven so far in red, the car as a yellow arrow;
 * below on the right, the driving purpose (named, in its colour), time and speed, and
@@ -33,6 +34,7 @@ from cildrive.viz.draw import load_font as font
 from cildrive.viz.mapplot import plot_scene
 
 ROUTE_RGB, PATH_RGB, CAR_RGB = (0, 220, 255), (255, 30, 30), (255, 230, 0)
+DEVIATION_RGB = (230, 0, 230)  # the frame that ended in a route deviation
 
 
 class MapInset:
@@ -124,6 +126,10 @@ class OverlayFrames:
             draw.rectangle([0, 0, self.cam_w - 1, self.cam_h - 1], outline=(255, 0, 0),
                            width=max(3, 2 * self.scale))
             draw.text((10, 8), "CRASH", fill=(255, 40, 40), font=font(2 * size))
+        elif step.get("route_deviation"):
+            draw.rectangle([0, 0, self.cam_w - 1, self.cam_h - 1], outline=DEVIATION_RGB,
+                           width=max(3, 2 * self.scale))
+            draw.text((10, 8), "OFF ROUTE", fill=DEVIATION_RGB, font=font(2 * size))
         self.last = np.asarray(frame)
         self.sink.send(self.last)
         self.frames += 1

@@ -5,12 +5,17 @@
   every run's trajectory as one red line (``gid="trajectory"``), the driving purpose as
   green dashes along the trajectory wherever it is not *follow*, with a green arrow where
   the purpose switched on pointing the commanded way (straight on, left, right), and each
-  crash as a black x (one line, ``gid="crashes"``). :func:`save_trajectory_figure` writes
-  it as PNG.
-* :func:`evaluation_markdown` is the text of ``DIR/report.md``: the metrics as a table,
-  the figure, the crashes (where, into what), and what made the report.
+  crash as a black x (one line, ``gid="crashes"``), each route deviation as a magenta
+  diamond where the car left its route (one line, ``gid="deviations"``).
+  :func:`save_trajectory_figure` writes it as PNG.
+* :func:`evaluation_markdown` is the text of ``DIR/report.md``: a headline (success,
+  crashes, route deviations and timeouts per 100 runs, command accuracy), the metrics as a
+  table, the command accuracy per purpose, the figure, the crashes (where, into what), the
+  route deviations (where, at which zone, the command given, the exit taken), and what
+  made the report.
 * :func:`write_summary_report` puts several evaluations side by side in one markdown
-  page: per scene, the policy's crashes per 100 runs beside the expert's and the paper's.
+  page: per scene, the policy's crashes per 100 runs beside the expert's and the paper's,
+  and the route deviations per 100 runs of each.
 
 Figures are plain Agg figures (no pyplot): this works headless.
 """
@@ -33,7 +38,7 @@ from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.io import write_text_atomic
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
-from cildrive.rollout.evaluate import FIGURE_NAME
+from cildrive.rollout.evaluate import COMMAND_PURPOSES, FIGURE_NAME
 from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.scene import Scene
 from cildrive.viz.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene, save_axes
@@ -41,6 +46,7 @@ from cildrive.viz.mapplot import ZONE_COLOUR, map_figsize, new_axes, plot_scene,
 TRAJECTORY_COLOUR = "red"  # the paper's figure 2
 PURPOSE_COLOUR = "#00a651"  # green dashes and arrows
 CRASH_COLOUR = "black"
+DEVIATION_COLOUR = "#d400d4"  # magenta diamonds: where a run left its route
 PURPOSE_ARROW_M = 3.0  # length of a purpose arrow [m]
 PAPER_CRASHES_PER_100: dict[str, float] = {  # section IV: "about 35 crashes" in 100 runs
     "narrow_track": 0.0,  # "able to drive this track without collision"
@@ -58,6 +64,7 @@ def plot_trajectories(scene: Scene, results: Sequence[EpisodeResult], *,
         ax = new_axes(map_figsize(scene), 100)
     plot_scene(scene, ax, show_starts=False)
     crashes: list[tuple[float, float]] = []
+    deviations: list[tuple[float, float]] = []
     for r in results:
         xy = np.vstack([r.trajectory[:, :2], np.asarray(r.final_pose)[None, :2]])
         ax.plot(xy[:, 0], xy[:, 1], color=TRAJECTORY_COLOUR, lw=0.8, alpha=0.8, zorder=6,
@@ -65,10 +72,17 @@ def plot_trajectories(scene: Scene, results: Sequence[EpisodeResult], *,
         _draw_purposes(ax, r.trajectory, np.asarray(r.purposes))
         if r.outcome == Outcome.CRASH.label and r.crash and r.crash.get("x") is not None:
             crashes.append((float(r.crash["x"]), float(r.crash["y"])))
+        dev = r.deviation
+        if r.outcome == Outcome.ROUTE_DEVIATION.label and dev and dev.get("x") is not None:
+            deviations.append((float(dev["x"]), float(dev["y"])))
     if crashes:
         cx, cy = np.array(crashes).T
         ax.plot(cx, cy, linestyle="none", marker="x", color=CRASH_COLOUR, ms=7, mew=1.8,
                 zorder=8, gid="crashes")
+    if deviations:
+        dx, dy = np.array(deviations).T
+        ax.plot(dx, dy, linestyle="none", marker="D", color=DEVIATION_COLOUR, ms=6,
+                mfc="none", mew=1.6, zorder=8, gid="deviations")
     n_crash = len(crashes)
     handles = [
         Line2D([], [], color=TRAJECTORY_COLOUR, label=f"trajectory ({len(results)} runs)"),
@@ -77,6 +91,8 @@ def plot_trajectories(scene: Scene, results: Sequence[EpisodeResult], *,
                label="driving purpose (not follow)"),
         Line2D([], [], color=CRASH_COLOUR, linestyle="none", marker="x",
                label=f"crash ({n_crash})"),
+        Line2D([], [], color=DEVIATION_COLOUR, linestyle="none", marker="D", mfc="none",
+               label=f"route deviation ({len(deviations)})"),
     ]
     ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.85)
     if title is not None:
@@ -129,7 +145,10 @@ def metrics_table(report: Mapping[str, Any]) -> list[str]:
         ("successes", f"{report['successes']} ({_pct(report['success_rate'])})"),
         ("crashes", f"{report['crashes']} ({_pct(report['crash_rate'])}; "
                     f"{_num(100.0 * report['crash_rate'], '.1f')} per 100 runs)"),
+        ("route deviations", f"{report.get('route_deviations', 0)} "
+                             f"({_pct(report.get('route_deviation_rate', 0.0))})"),
         ("timeouts", f"{report['timeouts']} ({_pct(report['timeout_rate'])})"),
+        ("command accuracy", _pct(report.get("command_accuracy"))),
         ("crashes by kind", ", ".join(f"{k} {v}" for k, v in
                                       report["crashes_by_kind"].items()) or "none"),
         ("route completion (mean)", _pct(report["route_completion"])),
@@ -144,6 +163,32 @@ def metrics_table(report: Mapping[str, Any]) -> list[str]:
     return ["| metric | value |", "|---|---|", *[f"| {k} | {v} |" for k, v in rows]]
 
 
+def _per_100(report: Mapping[str, Any], key: str) -> str:
+    return f"{100.0 * report.get(key, 0) / max(report['runs'], 1):.1f}"
+
+
+def headline(report: Mapping[str, Any]) -> str:
+    """One sentence: outcomes per 100 runs and the command accuracy."""
+    return (f"Per 100 runs: {_per_100(report, 'successes')} successes, "
+            f"{_per_100(report, 'crashes')} crashes, "
+            f"{_per_100(report, 'route_deviations')} route deviations, "
+            f"{_per_100(report, 'timeouts')} timeouts; command accuracy "
+            f"{_pct(report.get('command_accuracy'))} at intersections.")
+
+
+def command_table(report: Mapping[str, Any]) -> list[str]:
+    """Commanded against taken per purpose, as the lines of a markdown table."""
+    by = report.get("command_accuracy_by_purpose") or {}
+    confusion = report.get("command_confusion") or {}
+    lines = ["| commanded | crossings | correct | accuracy | taken |", "|---|---|---|---|---|"]
+    for purpose in COMMAND_PURPOSES:
+        row = by.get(purpose) or {"commanded": 0, "correct": 0, "accuracy": None}
+        taken = ", ".join(f"{k} {v}" for k, v in sorted((confusion.get(purpose) or {}).items()))
+        lines.append(f"| {purpose} | {row['commanded']} | {row['correct']} | "
+                     f"{_pct(row['accuracy'])} | {taken or '-'} |")
+    return lines
+
+
 def evaluation_markdown(report: Mapping[str, Any], *, figure: str | None = FIGURE_NAME) -> str:
     """The text of ``report.md`` for an evaluation report (``figure``: a relative link)."""
     ckpt = report.get("checkpoint") or {}
@@ -151,11 +196,13 @@ def evaluation_markdown(report: Mapping[str, Any], *, figure: str | None = FIGUR
                               if ckpt else "")
     lines = [f"# Evaluation: {report['scene']}, {who}", "",
              f"{report['runs']} closed-loop runs (seed {report['seed']}, perturbed starts, "
-             f"random routes of {report['config']['sim']['route_length_m']:g} m).", ""]
+             f"random routes of {report['config']['sim']['route_length_m']:g} m).", "",
+             headline(report), ""]
     lines += metrics_table(report)
+    lines += ["", "## Commands at intersections", "", *command_table(report)]
     if figure:
-        lines += ["", f"![trajectories: red, purposes: green, zones: blue, crashes: x]"
-                      f"({figure})"]
+        lines += ["", f"![trajectories: red, purposes: green, zones: blue, crashes: x, "
+                      f"route deviations: magenta diamonds]({figure})"]
     crashed = [r for r in report["per_run"] if r["outcome"] == Outcome.CRASH.label]
     if crashed:
         lines += ["", "## Crashes", "", "| run | start | into | kind | x [m] | y [m] | "
@@ -166,6 +213,23 @@ def evaluation_markdown(report: Mapping[str, Any], *, figure: str | None = FIGUR
                          f"{c.get('obstacle_kind') or c.get('kind')} | {_num(c.get('x'))} | "
                          f"{_num(c.get('y'))} | {_num(c.get('time_s'), '.1f')} | "
                          f"{_num(r['distance_m'], '.1f')} |")
+    deviated = [r for r in report["per_run"] if r["outcome"] == Outcome.ROUTE_DEVIATION.label]
+    if deviated:
+        lines += ["", "## Route deviations", "", "| run | start | kind | intersection | "
+                  "command | exit taken | road expected | x [m] | y [m] | after [s] |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for r in deviated:
+            d = r.get("deviation") or {}
+            taken = next((c["taken"] for c in reversed(r.get("crossings") or [])
+                          if c.get("correct") is False), None)
+            exit_taken = d.get("road_taken") or "-"
+            if taken:
+                exit_taken += f" ({taken})"
+            lines.append(f"| {r['run_id']} | {r['start']} | {d.get('kind', '-')} | "
+                         f"{d.get('intersection') or '-'} | {d.get('command') or '-'} | "
+                         f"{exit_taken} | {d.get('road_expected') or '-'} | "
+                         f"{_num(d.get('x'))} | {_num(d.get('y'))} | "
+                         f"{_num(d.get('time_s'), '.1f')} |")
     lines += ["", "## Made by", ""]
     if ckpt:
         for key in sorted(ckpt):
@@ -226,8 +290,8 @@ def _load(src: ReportSource) -> tuple[dict[str, Any] | None, Path | None]:
         raise CildriveError(f"{path}: cannot read an evaluation report ({exc})") from None
 
 
-def _per100(rep: Mapping[str, Any] | None) -> str:
-    return "" if rep is None else f"{100.0 * rep['crashes'] / max(rep['runs'], 1):.1f}"
+def _per100(rep: Mapping[str, Any] | None, key: str = "crashes") -> str:
+    return "" if rep is None else _per_100(rep, key)
 
 
 def _rel(base: Path, folder: Path | None, name: str) -> str | None:
@@ -243,9 +307,11 @@ def summary_markdown(rows: Sequence[SummaryRow], *, base_dir: str | os.PathLike[
     base = Path(base_dir)
     lines = [f"# {title}", "",
              "| scene | runs (policy / expert) | policy crashes per 100 runs | expert crashes "
-             "per 100 runs | paper crashes per 100 runs | policy success | policy route "
-             "completion | policy steering smoothness [deg/s] | reports |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "per 100 runs | paper crashes per 100 runs | policy route deviations per 100 runs "
+             "| expert route deviations per 100 runs | policy success | policy command "
+             "accuracy | policy route completion | policy steering smoothness [deg/s] | "
+             "reports |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     figures: list[str] = []
     for row in rows:
         pol, pol_dir = _load(row.policy)
@@ -259,7 +325,9 @@ def summary_markdown(rows: Sequence[SummaryRow], *, base_dir: str | os.PathLike[
         lines.append(
             f"| {row.scene} | {runs} | {_per100(pol)} | {_per100(exp)} | "
             f"{'' if paper is None else f'{paper:.0f}'} | "
+            f"{_per100(pol, 'route_deviations')} | {_per100(exp, 'route_deviations')} | "
             f"{_pct(pol['success_rate']) if pol else ''} | "
+            f"{_pct(pol.get('command_accuracy')) if pol else ''} | "
             f"{_pct(pol['route_completion']) if pol else ''} | "
             f"{_num(pol.get('steering_smoothness'), '.1f') if pol else ''} | {links} |")
         for who, folder in (("policy", pol_dir), ("expert", exp_dir)):
@@ -268,7 +336,9 @@ def summary_markdown(rows: Sequence[SummaryRow], *, base_dir: str | os.PathLike[
                 figures += ["", f"### {row.scene}: {who}", "",
                             f"![{row.scene}, {who}: trajectories]({fig})"]
     lines += ["", "Crashes per 100 runs is 100 x crashes / runs; the paper reports about 35 "
-              "crashes in 100 runs in the parking lot and none on the narrow track."]
+              "crashes in 100 runs in the parking lot and none on the narrow track. Route "
+              "deviations per 100 runs is 100 x route_deviations / runs (a wrong exit of an "
+              "intersection zone, or driving onto a road off the route)."]
     lines += [*["", *notes]] if notes else []
     return "\n".join([*lines, *figures, ""])
 
@@ -278,7 +348,8 @@ def write_summary_report(out_md: str | os.PathLike[str], rows: Sequence[SummaryR
     """Write a markdown page comparing evaluations, one :class:`SummaryRow` per scene.
 
     The headline table has, per scene: the runs of each evaluation, crashes per 100 runs
-    of the policy, of the expert and in the paper, and the policy's success rate, route
+    of the policy, of the expert and in the paper, route deviations per 100 runs of the
+    policy and of the expert, and the policy's success rate, command accuracy, route
     completion and steering smoothness, with links to each evaluation's ``report.md``;
     below it, ``notes`` (markdown paragraphs) and each evaluation's figure, linked
     relative to ``out_md``'s folder (only for rows given as paths). Written atomically;
