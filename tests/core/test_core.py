@@ -21,9 +21,11 @@ from cildrive.core.units import FULL_LOCK_WHEEL_DEG, FULL_LOCK_WHEEL_RAD
 
 
 def test_the_outcome_codes_are_the_ones_datasets_store() -> None:
-    # docs/dataset.md: 0 success, 1 crash, 2 timeout; files written before still read
-    assert [int(o) for o in ENDED] == [0, 1, 2]
-    assert OUTCOME_NAMES == ("success", "crash", "timeout")
+    # docs/dataset.md: 0 success, 1 crash, 2 timeout, 3 route_deviation; files written
+    # before still read
+    assert [int(o) for o in ENDED] == [0, 1, 2, 3]
+    assert OUTCOME_NAMES == ("success", "crash", "timeout", "route_deviation")
+    assert Outcome.parse("route_deviation") is Outcome.ROUTE_DEVIATION
     assert Outcome.RUNNING not in ENDED and int(Outcome.RUNNING) == -1
     assert Outcome.parse("CRASH") is Outcome.CRASH and Outcome.parse(2) is Outcome.TIMEOUT
     with pytest.raises(ValueError, match="unknown outcome"):

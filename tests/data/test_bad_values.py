@@ -88,7 +88,8 @@ def test_a_bad_frame_value_is_one_line_naming_file_episode_and_field(
 
 
 @pytest.mark.parametrize(("field", "value", "reason"), [
-    ("outcome", 7, "7 is not an outcome code (0 success, 1 crash, 2 timeout)"),
+    ("outcome", 7, "7 is not an outcome code (0 success, 1 crash, 2 timeout, "
+                   "3 route_deviation)"),
     ("outcome", -1, "-1 is not an outcome code"),
     ("noise", 2, "2 is not 0 or 1"),
     ("route_length_m", np.nan, "nan is not a finite length >= 0"),

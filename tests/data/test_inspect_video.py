@@ -46,7 +46,8 @@ def test_inspect_counts_match_the_data(dataset: Path) -> None:
     assert s["episodes"] == 3 and s["frames"] == sum(LENGTHS)
     assert s["frames_per_purpose"] == {
         name: int((want["purpose"] == i).sum()) for i, name in enumerate(PURPOSE_ORDER)}
-    assert s["outcomes"] == {"success": 1, "crash": 1, "timeout": 1}  # runs 0, 1, 2
+    assert s["outcomes"] == {"success": 1, "crash": 1, "timeout": 1,  # runs 0, 1, 2
+                             "route_deviation": 0}
     assert s["noise_episodes"] == 1 and s["crash_frames"] == int(want["crashed"].sum())
     h = s["steering_histogram"]
     assert sum(h["counts"]) == sum(LENGTHS) and len(h["edges_wheel_deg"]) == 19

@@ -87,7 +87,8 @@ def test_round_trip_of_every_field_metadata_and_scene(tmp_path: Path) -> None:
         # metadata: the caller's, exactly, and what the writer adds
         assert ds.metadata == META
         assert ds.attrs["purpose_order"] == list(PURPOSE_ORDER)
-        assert ds.attrs["outcome_names"] == ["success", "crash", "timeout"]
+        assert ds.attrs["outcome_names"] == ["success", "crash", "timeout",
+                                             "route_deviation"]
         assert ds.attrs["code_version"]["version"]
         assert ds.attrs["command_line"] == META["command_line"]
         assert ds.attrs["steer_norm_wheel_deg"] == 540.0 and ds.attrs["frame_rate_hz"] == 10.0
