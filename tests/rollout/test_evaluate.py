@@ -57,6 +57,11 @@ def test_cli_evaluate_writes_a_report_and_refuses_to_overwrite(tmp_path, capsys)
     printed = capsys.readouterr().out
     assert "3 runs" in printed and f"wrote {out / 'report.json'}" in printed
     report = json.loads((out / "report.json").read_text())
+    for key in ("route_deviations", "route_deviation_rate", "command_accuracy",
+                "command_accuracy_by_purpose", "command_confusion"):
+        assert key in report, key
+    assert report["route_deviations"] == 0 and "0 left the route" in printed
+    assert all("deviation" in r and "crossings" in r for r in report["per_run"])
     for key in ("runs", "crashes", "crash_rate", "success_rate", "timeouts", "route_completion",
                 "mean_abs_lateral_error_m", "min_clearance_m", "per_run", "scene", "driver",
                 "code_version", "config", "seed"):
@@ -180,3 +185,32 @@ def test_cli_evaluate_with_a_bad_checkpoint_is_one_line_and_exit_2(tmp_path, cap
     assert main([*base, "--filter-cutoff-hz", "1", "--out", str(tmp_path / "d")]) == 2
     assert "--checkpoint" in capsys.readouterr().err
     assert not any((tmp_path / d).exists() for d in "abcd")
+
+
+def crossed(run_id: int, outcome: str, *pairs: tuple[str, str | None]) -> EpisodeResult:
+    """A run with crossings (commanded, taken); taken None: ended inside the zone."""
+    r = result(run_id, outcome)
+    r.crossings = [{"intersection": f"x{k}", "commanded": c, "taken": t,
+                    "correct": None if t is None else t == c}
+                   for k, (c, t) in enumerate(pairs)]
+    return r
+
+
+def test_command_accuracy_and_confusion_count_decided_crossings_only() -> None:
+    rs = [crossed(0, "success", ("left", "left"), ("straight", "straight")),
+          crossed(1, "route_deviation", ("left", "left"), ("right", "straight")),
+          crossed(2, "crash", ("straight", None)),
+          crossed(3, "timeout")]
+    m = metrics(rs)
+    assert (m["route_deviations"], m["route_deviation_rate"]) == (1, 0.25)
+    assert m["command_accuracy"] == pytest.approx(3 / 4)
+    assert m["command_accuracy_by_purpose"] == {
+        "straight": {"commanded": 1, "correct": 1, "accuracy": 1.0},
+        "left": {"commanded": 2, "correct": 2, "accuracy": 1.0},
+        "right": {"commanded": 1, "correct": 0, "accuracy": 0.0}}
+    assert m["command_confusion"] == {"straight": {"straight": 1}, "left": {"left": 2},
+                                      "right": {"straight": 1}}
+    none = metrics([crossed(0, "crash", ("left", None))])
+    assert none["command_accuracy"] is None
+    assert none["command_accuracy_by_purpose"]["left"] == {"commanded": 0, "correct": 0,
+                                                           "accuracy": None}

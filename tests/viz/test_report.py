@@ -3,6 +3,7 @@ and the summary page over several evaluations."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import struct
 from pathlib import Path
@@ -17,6 +18,7 @@ from cildrive.rollout.evaluate import FIGURE_NAME, metrics
 from cildrive.rollout.harness import EpisodeResult
 from cildrive.sim.testing import junction
 from cildrive.viz.report import (
+    DEVIATION_COLOUR,
     PURPOSE_COLOUR,
     SummaryRow,
     evaluation_markdown,
@@ -136,3 +138,40 @@ def test_the_summary_puts_policy_expert_and_paper_side_by_side(tmp_path: Path) -
         write_summary_report(tmp_path / "x.md", [SummaryRow(scene="a", policy=tmp_path)])
     with pytest.raises(ConfigError):
         SummaryRow(scene="")
+
+
+def deviating_run(run_id: int) -> EpisodeResult:
+    """A run that took the junction's wrong exit: left instead of straight."""
+    r = straight_run(run_id, 0.0)
+    return dataclasses.replace(
+        r, outcome="route_deviation", route_completion=0.6,
+        deviation={"kind": "wrong_exit", "x": 2.5, "y": 8.0, "time_s": 4.2,
+                   "intersection": "x_c", "road_taken": "north", "road_expected": "east",
+                   "exit_heading_rad": 1.5708, "command": "straight"},
+        crossings=[{"intersection": "x_c", "commanded": "straight", "taken": "left",
+                    "correct": False}])
+
+
+def test_deviations_are_marked_listed_and_counted_per_100_runs(tmp_path: Path) -> None:
+    ok = dataclasses.replace(RUNS[2], crossings=[
+        {"intersection": "x_c", "commanded": "straight", "taken": "straight", "correct": True}])
+    runs = [*RUNS, deviating_run(4), ok]
+    ax = plot_trajectories(junction(), runs)
+    (dev,) = [ln for ln in ax.get_lines() if ln.get_gid() == "deviations"]
+    assert list(dev.get_xdata()) == [2.5] and list(dev.get_ydata()) == [8.0]
+    assert dev.get_marker() == "D" and to_rgb(dev.get_color()) == to_rgb(DEVIATION_COLOUR)
+    report = fake_report(runs)
+    md = evaluation_markdown(report)
+    assert ("Per 100 runs: 50.0 successes, 33.3 crashes, 16.7 route deviations, 0.0 timeouts; "
+            "command accuracy 50.0 % at intersections.") in md
+    assert "| route deviations | 1 (16.7 %) |" in md and "| command accuracy | 50.0 % |" in md
+    assert "| straight | 2 | 1 | 50.0 % | left 1, straight 1 |" in md
+    assert "| left | 0 | 0 | n/a | - |" in md
+    assert "## Route deviations" in md
+    assert ("| 4 | s | wrong_exit | x_c | straight | north (left) | east | 2.50 | 8.00 | 4.2 |"
+            in md)
+    rows = [SummaryRow(scene="junction", policy=report, expert=fake_report(RUNS))]
+    text = write_summary_report(tmp_path / "s.md", rows).read_text()
+    (row,) = [ln for ln in text.splitlines() if ln.startswith("| junction |")]
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    assert cells[5:9] == ["16.7", "0.0", "50.0 %", "50.0 %"]  # deviations; success; accuracy
