@@ -5,14 +5,16 @@ state at all."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace as NS
 from typing import Any, ClassVar
 
 import numpy as np
 import pytest
 
+from cildrive.core.purposes import DrivingPurpose as P
 from cildrive.policy.runtime import PolicyDriver, RuntimeConfig
 from cildrive.rollout.evaluate import metrics, steering_smoothness
-from cildrive.rollout.harness import EpisodeResult, run_episodes
+from cildrive.rollout.harness import EpisodeResult, crossing_record, run_episodes
 from cildrive.sim.camera import CameraConfig
 from cildrive.sim.config import SimConfig
 from cildrive.sim.testing import corridor
@@ -179,3 +181,24 @@ def test_the_learned_driver_drives_with_no_privileged_state() -> None:
     # at the floor speed of the rule.
     assert crash.crash["x"] == pytest.approx(full_lock_contact()[0], abs=0.05)
     assert crash.speed_mps.max() <= 1.5 + 1e-9
+
+
+def test_crossings_stop_at_a_wrong_exit_and_are_open_inside_the_last_zone() -> None:
+    def crossing(zone: str, command: P, exit_arc_m: float) -> NS:
+        return NS(intersection=NS(id=zone), command=command, entry_heading_rad=0.0,
+                  exit_arc_m=exit_arc_m)
+
+    plan = NS(crossings=(crossing("a", P.LEFT, 20.0), crossing("b", P.STRAIGHT, 50.0),
+                         crossing("c", P.RIGHT, 80.0)))
+    ok = {"intersection": "a", "correct": True, "exit_heading_rad": math.pi / 2}
+    wrong = {"intersection": "b", "correct": False, "exit_heading_rad": -math.pi / 2}
+    got = crossing_record(plan, [ok, wrong], None, 45.0)  # type: ignore[arg-type]
+    assert got == [
+        {"intersection": "a", "commanded": "left", "taken": "left", "correct": True},
+        {"intersection": "b", "commanded": "straight", "taken": "right", "correct": False}]
+    # ended inside b: b open; never entered b but progressed beyond it: passed
+    assert crossing_record(plan, [ok], "b", 45.0)[1] == {  # type: ignore[arg-type]
+        "intersection": "b", "commanded": "straight", "taken": None, "correct": None}
+    passed = crossing_record(plan, [ok], None, 60.0)  # type: ignore[arg-type]
+    assert [c["intersection"] for c in passed] == ["a", "b"]
+    assert crossing_record(plan, [], None, 5.0) == []  # type: ignore[arg-type]
