@@ -17,6 +17,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
+from cildrive.cli.benchmark import add_commands as add_benchmark_commands
 from cildrive.cli.common import (
     EXIT_USAGE,
     add_config_options,
@@ -358,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_collect)
 
     add_eval_commands(sub)
+    add_benchmark_commands(sub)
 
 
     add_train_commands(sub, bs)

@@ -121,7 +121,8 @@ class DriveBatch:
             self.outcome[i] = Outcome.RUNNING
             self.crash[i] = None
             if self.renderer is not None:
-                app = Appearance.random(rng) if cfg.randomize_appearance else Appearance.default()
+                app = (Appearance.draw(cfg.appearance_style, rng) if cfg.randomize_appearance
+                       else Appearance.default())
                 self.renderer.set_appearance(i, app)
         self._update_purpose(indices)
 

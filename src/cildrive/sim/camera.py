@@ -126,6 +126,17 @@ class CameraConfig:
         return math.tan(math.radians(self.hfov_deg) / 2.0)
 
 
+class AppearanceStyle(enum.StrEnum):
+    """Which random looks ``SimConfig.randomize_appearance`` draws per episode."""
+
+    DAY = "day"  # Appearance.random: sun anywhere from low to high, sometimes overcast
+    DUSK = "dusk"  # Appearance.dusk: low, dim, warm sun
+    DAY_OR_DUSK = "day_or_dusk"  # dusk with probability DUSK_SHARE, else day
+
+
+DUSK_SHARE = 0.35  # the share of dusk episodes under AppearanceStyle.DAY_OR_DUSK
+
+
 @dataclass(frozen=True, kw_only=True)
 class Appearance:
     """The look of one camera's world: light, sky, ground tint and noise, obstacle colours.
@@ -187,6 +198,39 @@ class Appearance:
             obstacle_jitter=float(0.3 * u[13]),
             obstacle_phase=_rgb(u[14:17]),
         )
+
+    @classmethod
+    def dusk(cls, rng: np.random.Generator) -> Appearance:
+        """A random dusk: the sun low (3 to 12 degrees) and dim, warm orange light, a dark
+        blue sky with an orange horizon, dim bluish ambient light, a darker ground. Draws
+        a fixed number of values from ``rng``."""
+        u = rng.random(12)
+        warm = np.array([1.0, 0.55 + 0.15 * u[2], 0.28 + 0.12 * u[2]])
+        return cls(
+            sun_azimuth_rad=float(2.0 * math.pi * u[0]),
+            sun_elevation_rad=float(0.05 + 0.16 * u[1]),
+            sun_rgb=_rgb(warm * (0.45 + 0.25 * u[3])),
+            ambient_rgb=_rgb(np.array([0.20, 0.20, 0.27]) * (0.8 + 0.4 * u[4])),
+            sky_zenith_rgb=_rgb(np.array([0.05, 0.07, 0.20]) * (0.8 + 0.4 * u[5])),
+            sky_horizon_rgb=_rgb(np.array([0.70, 0.38, 0.20]) * (0.8 + 0.4 * u[6])),
+            ground_tint_rgb=_rgb(np.array([1.0, 0.93, 0.85]) * (0.95 + 0.1 * u[7])),
+            ground_brightness=float(0.8 + 0.3 * u[8]),
+            ground_noise=float(0.6 * u[9] - 0.3),
+            obstacle_jitter=float(0.3 * u[10]),
+            obstacle_phase=_rgb(np.array([u[11], u[11] * 0.5, 1.0 - u[11]]) % 1.0),
+        )
+
+    @classmethod
+    def draw(cls, style: AppearanceStyle, rng: np.random.Generator) -> Appearance:
+        """A random appearance of ``style``: ``day`` is :meth:`random` (exactly, so the
+        default draws what it always drew), ``dusk`` is :meth:`dusk`, ``day_or_dusk`` is
+        dusk with probability :data:`DUSK_SHARE`, else day."""
+        style = AppearanceStyle(style)
+        if style is AppearanceStyle.DAY:
+            return cls.random(rng)
+        if style is AppearanceStyle.DUSK:
+            return cls.dusk(rng)
+        return cls.dusk(rng) if rng.random() < DUSK_SHARE else cls.random(rng)
 
     def block_rows(self) -> np.ndarray:
         """This appearance as the seven vec4 rows of the shaders' ``Looks`` block."""

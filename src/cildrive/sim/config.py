@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from cildrive.core.checks import in_range, non_negative, positive
 from cildrive.core.config import check
 from cildrive.core.units import KMH
-from cildrive.sim.camera import CameraConfig
+from cildrive.sim.camera import AppearanceStyle, CameraConfig
 from cildrive.sim.vehicle import VehicleParams
 
 
@@ -39,6 +39,7 @@ class SimConfig:
     start_lateral_noise_m: float = 0.0  # std of the sideways offset of a start pose
     start_yaw_noise_rad: float = 0.0  # std of the heading offset of a start pose
     randomize_appearance: bool = False  # seeded lighting, colour and texture per episode
+    appearance_style: AppearanceStyle = AppearanceStyle.DAY  # which looks randomize draws
     render: bool = True  # False: no camera (the image is all zeros), for fast expert runs
     crash_penalty: float = 10.0  # subtracted from the reward on a crash
 
@@ -58,6 +59,8 @@ class SimConfig:
             positive(self.timeout_s, "sim.timeout_s")
         for name in ("start_lateral_noise_m", "start_yaw_noise_rad", "crash_penalty"):
             non_negative(getattr(self, name), f"sim.{name}")
+        check(isinstance(self.appearance_style, AppearanceStyle), "sim.appearance_style",
+              f"one of {[m.value for m in AppearanceStyle]}, got {self.appearance_style!r}")
         check(isinstance(self.action_mode, ActionMode), "sim.action_mode",
               f"one of {[m.value for m in ActionMode]}, got {self.action_mode!r}")
 

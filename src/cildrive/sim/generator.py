@@ -30,6 +30,9 @@ log = logging.getLogger(__name__)
 TRACK_MAX_CURVATURE_PER_M = 0.14  # generated tracks curve no tighter than the paper's
 LOT_MAX_CURVATURE_PER_M = 0.1  # generated lot corners likewise
 LOT_WIDTH_RANGE_M = (2.7, 10.0)
+# Generator seeds reserved for testing: the benchmark's unseen layouts
+# (cildrive.rollout.suite) come from here; no recipe, demo or example trains on it.
+TEST_GENERATOR_SEEDS = range(1_000_000, 1_001_000)
 _T = TypeVar("_T")
 
 

@@ -1,0 +1,201 @@
+"""The benchmark suites: named, versioned and frozen sets of scenes, runs and seeds.
+
+A :class:`Suite` (``cildrive-v1``) is a tuple of :class:`Split` s, in order; each split is
+a tuple of :class:`SceneRecipe` s (how to build each scene, deterministically), the runs
+per scene, the root seed of its runs and the sim settings that go over
+:func:`cildrive.rollout.harness.evaluation_sim_config`. ``cildrive benchmark``
+(:mod:`cildrive.pipelines.benchmark`) drives them; ``docs/benchmark.md`` describes them.
+
+**Frozen.** Once released a suite never changes: its scenes (their YAML digests are pinned
+in ``tests/rollout/test_suite.py``), runs and seeds stay as they are, so that numbers
+measured on it stay comparable. A change is a new suite (``cildrive-v2``) beside it.
+
+Seeds: generated layouts come from :data:`cildrive.sim.generator.TEST_GENERATOR_SEEDS`
+(reserved for testing); each scene's runs use the root seed ``split.seed + index`` of the
+scene in its split, all in :data:`EVAL_SEEDS` (disjoint from collection seeds, which
+start at 0), distinct per split.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from typing import Any
+
+from cildrive.core.errors import ConfigError
+from cildrive.sim.builtin import builtin_scene
+from cildrive.sim.camera import AppearanceStyle
+from cildrive.sim.generator import TEST_GENERATOR_SEEDS, generate_scene
+from cildrive.sim.scene import GroundMaterial, Scene
+from cildrive.sim.scene_io import scene_to_yaml
+from cildrive.sim.variants import add_obstacles, redress
+
+EVAL_SEEDS = range(1_000_000, 2_000_000)  # root seeds of benchmark runs; collection: 0..
+SPLIT_SEED_STRIDE = 10_000  # split k's scenes use seeds EVAL_SEEDS[0] + (k + 1) * stride + i
+
+# Enabled at merge: needs SimConfig.start_mode/min_route_intersections. Starts anywhere on
+# the road graph and routes through at least two intersection zones, for every split. Left
+# out of the config built on this branch (SimConfig does not have these fields yet).
+PENDING_SIM_OVERRIDES: dict[str, Any] = {"start_mode": "anywhere",
+                                         "min_route_intersections": 2}
+APPLY_PENDING_SIM_OVERRIDES = False  # switch to True when the fields exist
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneRecipe:
+    """How to build one scene of a split: ``kind`` is ``builtin`` (``base``),
+    ``generated`` (``base`` is the generator kind, ``seed`` its seed), ``redressed``
+    (``base`` in ``road`` on ``offroad``) or ``dense`` (``base`` with obstacles added by
+    seed ``seed`` at ``per_100m``)."""
+
+    name: str
+    kind: str
+    base: str
+    seed: int | None = None
+    road: GroundMaterial | None = None
+    offroad: GroundMaterial | None = None
+    per_100m: float | None = None
+
+    def build(self) -> Scene:
+        """The scene; the same recipe gives the same scene."""
+        if self.kind == "builtin":
+            return builtin_scene(self.base)
+        if self.kind == "generated":
+            assert self.seed is not None
+            return generate_scene(self.base, self.seed)
+        if self.kind == "redressed":
+            assert self.road is not None and self.offroad is not None
+            return redress(builtin_scene(self.base), road=self.road, offroad=self.offroad,
+                           name=self.name)
+        if self.kind == "dense":
+            assert self.seed is not None and self.per_100m is not None
+            return add_obstacles(builtin_scene(self.base), self.seed, name=self.name,
+                                 per_100m=self.per_100m)
+        raise ConfigError(f"scene recipe {self.name!r}: unknown kind {self.kind!r}")
+
+
+def scene_digest(scene: Scene) -> str:
+    """The SHA-256 of the scene's YAML: what the frozen-suite test pins."""
+    return hashlib.sha256(scene_to_yaml(scene).encode()).hexdigest()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Split:
+    """One split: its scenes, runs per scene, root seed and sim settings."""
+
+    name: str
+    description: str
+    scenes: tuple[SceneRecipe, ...]
+    runs_per_scene: int
+    seed: int  # scene i's runs use the root seed seed + i
+    sim_overrides: tuple[tuple[str, Any], ...] = ()
+
+    @property
+    def runs(self) -> int:
+        return self.runs_per_scene * len(self.scenes)
+
+    def scene_seed(self, index: int) -> int:
+        return self.seed + index
+
+    def sim_settings(self) -> dict[str, Any]:
+        """The SimConfig overrides of this split (the pending ones only once enabled)."""
+        out = dict(self.sim_overrides)
+        if APPLY_PENDING_SIM_OVERRIDES:
+            out.update(PENDING_SIM_OVERRIDES)
+        return out
+
+    def scaled_runs(self, runs_scale: float) -> int:
+        """Runs per scene at ``runs_scale`` (a smoke run), at least 1."""
+        return max(1, round(self.runs_per_scene * runs_scale))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Suite:
+    """A named, versioned, frozen benchmark: its splits in order."""
+
+    name: str
+    version: int
+    description: str
+    splits: tuple[Split, ...]
+
+    def split(self, name: str) -> Split:
+        for s in self.splits:
+            if s.name == name:
+                return s
+        raise ConfigError(f"--splits: suite {self.name} has no split {name!r} (it has "
+                          f"{', '.join(s.name for s in self.splits)})")
+
+    def select(self, names: list[str] | None) -> tuple[Split, ...]:
+        """The named splits in the suite's order (all for ``None``)."""
+        if not names:
+            return self.splits
+        wanted = {self.split(n).name for n in names}
+        return tuple(s for s in self.splits if s.name in wanted)
+
+
+def _split_seed(k: int) -> int:
+    return EVAL_SEEDS[0] + (k + 1) * SPLIT_SEED_STRIDE
+
+
+_G = GroundMaterial
+_BUILTINS = ("narrow_track", "parking_lot")
+# (layout, road, offroad): each built-in in five dressings; the first of each is a road
+# lighter than the ground around it (concrete on dark asphalt)
+_DRESSINGS = (
+    ("narrow_track", _G.CONCRETE, _G.ASPHALT), ("narrow_track", _G.GRAVEL, _G.GRASS),
+    ("narrow_track", _G.DIRT, _G.GRASS), ("narrow_track", _G.ASPHALT, _G.DIRT),
+    ("narrow_track", _G.DIRT, _G.CONCRETE),
+    ("parking_lot", _G.CONCRETE, _G.ASPHALT), ("parking_lot", _G.GRAVEL, _G.CONCRETE),
+    ("parking_lot", _G.DIRT, _G.ASPHALT), ("parking_lot", _G.ASPHALT, _G.GRAVEL),
+    ("parking_lot", _G.GRAVEL, _G.DIRT),
+)
+_DENSE = (("narrow_track", 4.0), ("parking_lot", 8.0))  # obstacles added per 100 m of road
+_DENSE_SEEDS = (1, 2)
+
+CILDRIVE_V1 = Suite(
+    name="cildrive-v1", version=1,
+    description="Conditional driving on the trained layouts, unseen layouts, unseen "
+                "appearance and denser obstacles; about 140 runs per split.",
+    splits=(
+        Split(name="trained", description="the two built-in scenes the demo trains on",
+              scenes=tuple(SceneRecipe(name=b, kind="builtin", base=b) for b in _BUILTINS),
+              runs_per_scene=70, seed=_split_seed(0)),
+        Split(name="unseen-layout",
+              description="10 generated parking lots and 10 generated narrow tracks from "
+                          "the generator seeds reserved for testing",
+              scenes=tuple(
+                  SceneRecipe(name=f"{kind}_seed{seed}", kind="generated", base=kind,
+                              seed=seed)
+                  for kind, seeds in (("parking_lot", TEST_GENERATOR_SEEDS[0:10]),
+                                      ("narrow_track", TEST_GENERATOR_SEEDS[10:20]))
+                  for seed in seeds),
+              runs_per_scene=7, seed=_split_seed(1)),
+        Split(name="unseen-appearance",
+              description="the built-in layouts in other road and ground materials, under "
+                          "random day or dusk light per run",
+              scenes=tuple(SceneRecipe(name=f"{b}_{road}_on_{off}", kind="redressed", base=b,
+                                       road=road, offroad=off)
+                           for b, road, off in _DRESSINGS),
+              runs_per_scene=14, seed=_split_seed(2),
+              sim_overrides=(("randomize_appearance", True),
+                             ("appearance_style", AppearanceStyle.DAY_OR_DUSK))),
+        Split(name="dense",
+              description="the built-in layouts with more cones, parked cars and pillars "
+                          "standing into the roads",
+              scenes=tuple(SceneRecipe(name=f"{b}_dense{seed}", kind="dense", base=b,
+                                       seed=seed, per_100m=per)
+                           for b, per in _DENSE for seed in _DENSE_SEEDS),
+              runs_per_scene=35, seed=_split_seed(3)),
+    ),
+)
+
+SUITES: dict[str, Suite] = {CILDRIVE_V1.name: CILDRIVE_V1}
+
+
+def get_suite(name: str) -> Suite:
+    """A suite by name; ConfigError naming ``--suite`` if there is none."""
+    try:
+        return SUITES[name]
+    except KeyError:
+        raise ConfigError(f"--suite: unknown suite {name!r}; the suites are: "
+                          f"{', '.join(SUITES)}") from None

@@ -1,0 +1,152 @@
+"""The frozen benchmark suite cildrive-v1: its scenes (pinned YAML digests), runs and seeds,
+the reserved generator seeds, the dusk appearance; a slow check that the expert is fair."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cildrive.core.errors import ConfigError
+from cildrive.pipelines.demo import DemoPlan
+from cildrive.rollout.evaluate import run_evaluation
+from cildrive.rollout.suite import CILDRIVE_V1, EVAL_SEEDS, SUITES, get_suite, scene_digest
+from cildrive.sim.camera import Appearance, AppearanceStyle
+from cildrive.sim.config import SimConfig
+from cildrive.sim.generator import TEST_GENERATOR_SEEDS
+from cildrive.sim.scene_io import dump_scene
+
+# The first 16 hex digits of the SHA-256 of each scene's YAML. A failure here means the
+# frozen suite changed: that is a new suite (cildrive-v2), not an edit of this table.
+DIGESTS: dict[str, dict[str, str]] = {
+    "trained": {
+        "narrow_track": "12aa7ce57dcc3dce",
+        "parking_lot": "9cbcde8b552b895f",
+    },
+    "unseen-layout": {
+        "parking_lot_seed1000000": "539a1df94b2e749b",
+        "parking_lot_seed1000001": "517a9035f65c1475",
+        "parking_lot_seed1000002": "5679d30301357a89",
+        "parking_lot_seed1000003": "5f58a6946681f7b7",
+        "parking_lot_seed1000004": "372021579e90d0af",
+        "parking_lot_seed1000005": "452e106be3002242",
+        "parking_lot_seed1000006": "eed5e596f262c6c0",
+        "parking_lot_seed1000007": "8fd85d01231d0ddf",
+        "parking_lot_seed1000008": "847a030ba13a9770",
+        "parking_lot_seed1000009": "35610279bfd5fbdc",
+        "narrow_track_seed1000010": "f64e8066d80ac881",
+        "narrow_track_seed1000011": "79b64967f08c885d",
+        "narrow_track_seed1000012": "fd78a33f9b7b4d00",
+        "narrow_track_seed1000013": "31472c5f7f5be52f",
+        "narrow_track_seed1000014": "2cbee3391b578ffc",
+        "narrow_track_seed1000015": "fa9276a15ddef4c1",
+        "narrow_track_seed1000016": "bfe32479b5555592",
+        "narrow_track_seed1000017": "0c551836389ef98b",
+        "narrow_track_seed1000018": "e79d5cace5cb5936",
+        "narrow_track_seed1000019": "c9541a75ab8dcf13",
+    },
+    "unseen-appearance": {
+        "narrow_track_concrete_on_asphalt": "06e3f6ba7a399a3a",
+        "narrow_track_gravel_on_grass": "436194de6516fb56",
+        "narrow_track_dirt_on_grass": "bb454c59d9e440d2",
+        "narrow_track_asphalt_on_dirt": "80535b775e381e36",
+        "narrow_track_dirt_on_concrete": "efc66664f0066f3f",
+        "parking_lot_concrete_on_asphalt": "d09a8cbbeea24061",
+        "parking_lot_gravel_on_concrete": "6d18b21a4277252a",
+        "parking_lot_dirt_on_asphalt": "5e10c48f0f2e38b6",
+        "parking_lot_asphalt_on_gravel": "454212630f2cd8a0",
+        "parking_lot_gravel_on_dirt": "0ecddfc89cc98bf4",
+    },
+    "dense": {
+        "narrow_track_dense1": "0906ec3c897b1dcf",
+        "narrow_track_dense2": "a172470a3d9d8882",
+        "parking_lot_dense1": "18e250581c9ca0bf",
+        "parking_lot_dense2": "52c4e2ea20e100b5",
+    },
+}
+RUNS = {"trained": (2, 70), "unseen-layout": (20, 7), "unseen-appearance": (10, 14),
+        "dense": (4, 35)}
+
+
+@pytest.mark.parametrize("split", [
+    "trained", pytest.param("unseen-layout", marks=pytest.mark.slow), "unseen-appearance",
+    "dense"])
+def test_scenes_are_frozen(split: str) -> None:
+    got = {r.name: scene_digest(r.build())[:16] for r in CILDRIVE_V1.split(split).scenes}
+    assert got == DIGESTS[split]
+
+
+def test_splits_runs_and_order() -> None:
+    assert [s.name for s in CILDRIVE_V1.splits] == list(RUNS)
+    for s in CILDRIVE_V1.splits:
+        assert (len(s.scenes), s.runs_per_scene) == RUNS[s.name]
+        assert 140 <= s.runs <= 144
+    assert SUITES == {"cildrive-v1": CILDRIVE_V1} and CILDRIVE_V1.version == 1
+
+
+def test_seeds_are_reserved_and_disjoint() -> None:
+    seen: set[int] = set()
+    for s in CILDRIVE_V1.splits:
+        seeds = {s.scene_seed(i) for i in range(len(s.scenes))}
+        assert all(x in EVAL_SEEDS and x >= 1_000_000 for x in seeds)
+        assert not seeds & seen, f"{s.name} shares root seeds with an earlier split"
+        seen |= seeds
+    # collection seeds start at 0 (collect --seed default, the demo's)
+    plan = DemoPlan()
+    assert plan.collect_seed not in EVAL_SEEDS and plan.eval_seed not in EVAL_SEEDS
+    layouts = CILDRIVE_V1.split("unseen-layout").scenes
+    assert {r.seed for r in layouts} <= set(TEST_GENERATOR_SEEDS)
+    assert len({r.seed for r in layouts}) == 20
+    assert sum(r.base == "parking_lot" for r in layouts) == 10
+    assert plan.generated_seed not in TEST_GENERATOR_SEEDS  # no demo trains on it
+
+
+def test_appearance_split_has_dusk_and_a_lighter_road() -> None:
+    split = CILDRIVE_V1.split("unseen-appearance")
+    settings = split.sim_settings()
+    assert settings["randomize_appearance"] is True
+    assert settings["appearance_style"] is AppearanceStyle.DAY_OR_DUSK
+    pairs = {(r.road.value, r.offroad.value) for r in split.scenes if r.road and r.offroad}
+    assert ("concrete", "asphalt") in pairs  # a road lighter than the ground around it
+    assert {"gravel", "dirt"} <= {road for road, _ in pairs}
+    SimConfig(**settings)  # valid settings
+
+
+def test_pending_overrides_are_off_on_this_branch() -> None:
+    for s in CILDRIVE_V1.splits:
+        assert "start_mode" not in s.sim_settings()
+
+
+def test_unknown_names_are_one_line_config_errors() -> None:
+    with pytest.raises(ConfigError, match="--suite: unknown suite 'v9'"):
+        get_suite("v9")
+    with pytest.raises(ConfigError, match=r"--splits: .* no split 'nope'"):
+        CILDRIVE_V1.select(["trained", "nope"])
+    assert [s.name for s in CILDRIVE_V1.select(["dense", "trained"])] == ["trained", "dense"]
+
+
+def test_appearance_styles() -> None:
+    day = Appearance.draw(AppearanceStyle.DAY, np.random.default_rng(5))
+    assert day == Appearance.random(np.random.default_rng(5))  # the default is unchanged
+    dusks = [Appearance.dusk(np.random.default_rng(k)) for k in range(20)]
+    assert all(0.04 < d.sun_elevation_rad < 0.22 for d in dusks)  # a low sun
+    assert all(d.sun_rgb[0] > d.sun_rgb[2] * 1.5 for d in dusks)  # warm
+    assert all(max(d.sun_rgb) < 0.75 for d in dusks)  # dim
+    assert Appearance.dusk(np.random.default_rng(3)) == Appearance.dusk(np.random.default_rng(3))
+    mixed = [Appearance.draw(AppearanceStyle.DAY_OR_DUSK, np.random.default_rng(k))
+             for k in range(200)]
+    share = sum(m.sun_elevation_rad < 0.22 and m.sky_zenith_rgb[2] < 0.3 for m in mixed) / 200
+    assert 0.2 < share < 0.5
+    assert SimConfig().appearance_style is AppearanceStyle.DAY
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("split,index", [("trained", 1), ("unseen-layout", 3),
+                                         ("unseen-layout", 14), ("unseen-appearance", 5),
+                                         ("dense", 0), ("dense", 3)])
+def test_expert_is_fair(split: str, index: int, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    s = CILDRIVE_V1.split(split)
+    path = tmp_path / "scene.yaml"
+    dump_scene(s.scenes[index].build(), path)
+    report = run_evaluation(str(path), driver="expert", runs=24, seed=s.scene_seed(index),
+                            sim_overrides=s.sim_settings(), progress=False).report
+    assert report["success_rate"] >= 0.99, report["per_run"]
