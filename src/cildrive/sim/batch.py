@@ -149,7 +149,8 @@ class DriveBatch:
             self.deviation[i] = None
             self.route_check.reset(i, route, np.array([x, y]), float(self.progress_m[i]))
             if self.renderer is not None:
-                app = Appearance.random(rng) if cfg.randomize_appearance else Appearance.default()
+                app = (Appearance.draw(cfg.appearance_style, rng) if cfg.randomize_appearance
+                       else Appearance.default())
                 self.renderer.set_appearance(i, app)
         self._update_purpose(indices)
 

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from cildrive.core.checks import in_range, integer, non_negative, positive
 from cildrive.core.config import check
 from cildrive.core.units import KMH
-from cildrive.sim.camera import CameraConfig
+from cildrive.sim.camera import AppearanceStyle, CameraConfig
 from cildrive.sim.vehicle import VehicleParams
 
 
@@ -53,6 +53,7 @@ class SimConfig:
     # zones (or meets a dead end); 0: no minimum.
     min_route_intersections: int = 0
     randomize_appearance: bool = False  # seeded lighting, colour and texture per episode
+    appearance_style: AppearanceStyle = AppearanceStyle.DAY  # which looks randomize draws
     render: bool = True  # False: no camera (the image is all zeros), for fast expert runs
     crash_penalty: float = 10.0  # subtracted from the reward on a crash
 
@@ -72,6 +73,8 @@ class SimConfig:
             positive(self.timeout_s, "sim.timeout_s")
         for name in ("start_lateral_noise_m", "start_yaw_noise_rad", "crash_penalty"):
             non_negative(getattr(self, name), f"sim.{name}")
+        check(isinstance(self.appearance_style, AppearanceStyle), "sim.appearance_style",
+              f"one of {[m.value for m in AppearanceStyle]}, got {self.appearance_style!r}")
         check(isinstance(self.action_mode, ActionMode), "sim.action_mode",
               f"one of {[m.value for m in ActionMode]}, got {self.action_mode!r}")
         check(isinstance(self.start_mode, StartMode), "sim.start_mode",
