@@ -9,11 +9,11 @@ import pytest
 from cildrive.core.errors import ConfigError
 from cildrive.pipelines.demo import DemoPlan
 from cildrive.rollout.evaluate import run_evaluation
-from cildrive.rollout.suite import CILDRIVE_V1, EVAL_SEEDS, SUITES, get_suite, scene_digest
+from cildrive.rollout.suite import CILDRIVE_V1, EVAL_SEEDS, SUITES, get_suite
 from cildrive.sim.camera import Appearance, AppearanceStyle
-from cildrive.sim.config import SimConfig
+from cildrive.sim.config import SimConfig, StartMode
 from cildrive.sim.generator import TEST_GENERATOR_SEEDS
-from cildrive.sim.scene_io import dump_scene
+from cildrive.sim.scene_io import dump_scene, scene_digest
 
 # The first 16 hex digits of the SHA-256 of each scene's YAML. A failure here means the
 # frozen suite changed: that is a new suite (cildrive-v2), not an edit of this table.
@@ -92,7 +92,8 @@ def test_seeds_are_reserved_and_disjoint() -> None:
         seen |= seeds
     # collection seeds start at 0 (collect --seed default, the demo's)
     plan = DemoPlan()
-    assert plan.collect_seed not in EVAL_SEEDS and plan.eval_seed not in EVAL_SEEDS
+    assert plan.collect_seed not in EVAL_SEEDS
+    assert plan.eval_seed in EVAL_SEEDS and plan.eval_seed not in seen  # the demo's own runs
     layouts = CILDRIVE_V1.split("unseen-layout").scenes
     assert {r.seed for r in layouts} <= set(TEST_GENERATOR_SEEDS)
     assert len({r.seed for r in layouts}) == 20
@@ -111,9 +112,11 @@ def test_appearance_split_has_dusk_and_a_lighter_road() -> None:
     SimConfig(**settings)  # valid settings
 
 
-def test_pending_overrides_are_off_on_this_branch() -> None:
+def test_every_split_starts_anywhere_on_routes_through_two_zones() -> None:
     for s in CILDRIVE_V1.splits:
-        assert "start_mode" not in s.sim_settings()
+        cfg = SimConfig(**s.sim_settings())
+        assert cfg.start_mode is StartMode.ANYWHERE
+        assert cfg.min_route_intersections == 2
 
 
 def test_unknown_names_are_one_line_config_errors() -> None:

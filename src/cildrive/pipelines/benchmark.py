@@ -28,7 +28,7 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,7 @@ from cildrive.policy.predictor import Predictor
 from cildrive.rollout.drivers import load_policy
 from cildrive.rollout.evaluate import run_evaluation
 from cildrive.rollout.leaderboard import PENALTY_STATIC, PENALTY_VEHICLE, leaderboard_metrics
+from cildrive.rollout.leakage import LeakageError, assess_checkpoint
 from cildrive.rollout.suite import Split, Suite, get_suite
 from cildrive.sim.scene_io import dump_scene, load_scene
 from cildrive.viz.benchmark import Track, benchmark_markdown, save_split_figure
@@ -71,16 +72,33 @@ class BenchmarkRequest:
     strict: bool = False  # refuse runs that repeat a training episode
 
 
-def check_leakage(predictor: Predictor | None, scene_path: Path, seed: int, runs: int, *,
-                  strict: bool) -> list[int]:
-    """The runs that would repeat a training episode of the policy's data.
-
-    NO-OP ON THIS BRANCH: returns []. At merge (needs cildrive.rollout.leakage): return
-    ``check_runs(predictor.info's data provenance, load_scene(scene_path), seed,
-    list(range(runs)))``, warn when not empty and raise ``LeakageError`` under ``strict``.
-    """
-    del predictor, scene_path, seed, runs, strict
-    return []
+def check_leakage(checkpoint: str | os.PathLike[str], splits: Sequence[Split],
+                  runs_scale: float, *, strict: bool,
+                  warn: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Check every run of ``splits`` against the training data of ``checkpoint`` before
+    anything is driven (:mod:`cildrive.rollout.leakage`: same scene content, root seed and
+    run). Returns ``report.json``'s ``leakage``: per split and scene the check's JSON.
+    Repeated runs are named in one line per scene through ``warn`` (stderr by default);
+    under ``strict`` any repeat, or training data not wholly known, raises
+    :class:`~cildrive.rollout.leakage.LeakageError` instead."""
+    say = warn or (lambda line: print(line, file=sys.stderr))
+    out: dict[str, Any] = {}
+    notes: set[str] = set()
+    for split in splits:
+        runs = split.scaled_runs(runs_scale)
+        per_scene: dict[str, Any] = {}
+        for i, recipe in enumerate(split.scenes):
+            check = assess_checkpoint(checkpoint, recipe.build(), split.scene_seed(i),
+                                      range(runs), driver="policy")
+            if strict and check.refusal is not None:
+                raise LeakageError(f"benchmark --strict: split {split.name}, scene "
+                                   f"{recipe.name}: {check.refusal}")
+            if check.message is not None and check.message not in notes:
+                notes.add(check.message)
+                say(check.message)
+            per_scene[recipe.name] = check.to_json()
+        out[split.name] = per_scene
+    return out
 
 
 def _sha256(path: str | os.PathLike[str]) -> str:
@@ -153,7 +171,7 @@ def _load_scene_result(path: Path, runs: int, seed: int) -> tuple[dict[str, Any]
         with np.load(npz) as z:
             tracks = [Track(outcome=r["outcome"], crash=r.get("crash"),
                             trajectory=z[f"trajectory_{i}"], purposes=z[f"purposes_{i}"],
-                            final_pose=z[f"final_pose_{i}"])
+                            final_pose=z[f"final_pose_{i}"], deviation=r.get("deviation"))
                       for i, r in enumerate(report["per_run"])]
     except (OSError, ValueError, KeyError) as exc:
         log.warning("%s: unreadable cached result (%s); running it again", path, exc)
@@ -169,8 +187,6 @@ def _run_scene(req: BenchmarkRequest, out: Path, split: Split, index: int, drive
     if cached is not None:
         return cached
     scene_path = _scene_file(out, split, index)
-    if driver == "policy":
-        check_leakage(predictor, scene_path, seed, runs, strict=req.strict)
     ev = run_evaluation(str(scene_path), driver="expert" if driver == "expert" else None,
                         predictor=predictor if driver == "policy" else None,
                         device=req.device, runs=runs, seed=seed, batch_size=req.batch_size,
@@ -178,7 +194,8 @@ def _run_scene(req: BenchmarkRequest, out: Path, split: Split, index: int, drive
     report = dict(ev.report, split=split.name, scene_recipe=dataclasses.asdict(
         split.scenes[index]))
     tracks = [Track(outcome=r.outcome, crash=r.crash, trajectory=r.trajectory,
-                    purposes=np.asarray(r.purposes), final_pose=np.asarray(r.final_pose))
+                    purposes=np.asarray(r.purposes), final_pose=np.asarray(r.final_pose),
+                    deviation=r.deviation)
               for r in ev.results]
     _save_scene_result(path, report, tracks)
     return report, tracks
@@ -236,6 +253,8 @@ def run_benchmark(req: BenchmarkRequest) -> tuple[dict[str, Any], Path]:
     state = {"schema": REPORT_SCHEMA, "suite": suite.name, "suite_version": suite.version,
              "runs_scale": req.runs_scale, "drivers": drivers,
              "checkpoint_sha256": checkpoint_info["sha256"] if checkpoint_info else None}
+    leakage = (check_leakage(req.checkpoint, splits, req.runs_scale, strict=req.strict)
+               if req.checkpoint is not None else None)
     _claim_folder(out, state, req.force)
     t0 = time.perf_counter()
     rows = [_run_split(req, out, split, d, predictor) for split in splits for d in drivers]
@@ -250,6 +269,7 @@ def run_benchmark(req: BenchmarkRequest) -> tuple[dict[str, Any], Path]:
         "driving_score": {"formula": "100 * mean_i(RC_i * P_i)",
                           "penalty": {"vehicle": PENALTY_VEHICLE, "static": PENALTY_STATIC}},
         "checkpoint": checkpoint_info,
+        "leakage": leakage,
         "device": req.device, "batch_size": req.batch_size,
         "wall_time_s": time.perf_counter() - t0,
         "code_version": code_version(),

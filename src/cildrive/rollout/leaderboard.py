@@ -19,12 +19,14 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from cildrive.core.outcomes import Outcome
+
 # CARLA leaderboard penalty coefficients, by what was hit
 PENALTY_PEDESTRIAN = 0.50  # (no pedestrians here)
 PENALTY_VEHICLE = 0.60  # a parked car
 PENALTY_STATIC = 0.65  # anything else: pillar, wall, cone, curb, the drivable area's edge
 PENALTY: dict[str, float] = {"parked_car": PENALTY_VEHICLE, "pedestrian": PENALTY_PEDESTRIAN}
-ROUTE_DEVIATION = "route_deviation"  # the outcome label (cildrive.core.outcomes, at merge)
+ROUTE_DEVIATION = Outcome.ROUTE_DEVIATION.label
 
 
 def penalty(run: Mapping[str, Any]) -> float:

@@ -18,27 +18,25 @@ start at 0), distinct per split.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from typing import Any
 
 from cildrive.core.errors import ConfigError
+from cildrive.rollout.settings import EVALUATION_SEEDS
 from cildrive.sim.builtin import builtin_scene
 from cildrive.sim.camera import AppearanceStyle
+from cildrive.sim.config import StartMode
 from cildrive.sim.generator import TEST_GENERATOR_SEEDS, generate_scene
 from cildrive.sim.scene import GroundMaterial, Scene
-from cildrive.sim.scene_io import scene_to_yaml
 from cildrive.sim.variants import add_obstacles, redress
 
-EVAL_SEEDS = range(1_000_000, 2_000_000)  # root seeds of benchmark runs; collection: 0..
+EVAL_SEEDS = EVALUATION_SEEDS  # root seeds of benchmark runs; collection: 0..
 SPLIT_SEED_STRIDE = 10_000  # split k's scenes use seeds EVAL_SEEDS[0] + (k + 1) * stride + i
 
-# Enabled at merge: needs SimConfig.start_mode/min_route_intersections. Starts anywhere on
-# the road graph and routes through at least two intersection zones, for every split. Left
-# out of the config built on this branch (SimConfig does not have these fields yet).
-PENDING_SIM_OVERRIDES: dict[str, Any] = {"start_mode": "anywhere",
-                                         "min_route_intersections": 2}
-APPLY_PENDING_SIM_OVERRIDES = False  # switch to True when the fields exist
+# Every split: starts anywhere on the road graph and routes through at least two
+# intersection zones (part of the frozen suite).
+SUITE_SIM_SETTINGS: dict[str, Any] = {"start_mode": StartMode.ANYWHERE,
+                                      "min_route_intersections": 2}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,11 +72,6 @@ class SceneRecipe:
         raise ConfigError(f"scene recipe {self.name!r}: unknown kind {self.kind!r}")
 
 
-def scene_digest(scene: Scene) -> str:
-    """The SHA-256 of the scene's YAML: what the frozen-suite test pins."""
-    return hashlib.sha256(scene_to_yaml(scene).encode()).hexdigest()
-
-
 @dataclass(frozen=True, kw_only=True)
 class Split:
     """One split: its scenes, runs per scene, root seed and sim settings."""
@@ -98,10 +91,9 @@ class Split:
         return self.seed + index
 
     def sim_settings(self) -> dict[str, Any]:
-        """The SimConfig overrides of this split (the pending ones only once enabled)."""
-        out = dict(self.sim_overrides)
-        if APPLY_PENDING_SIM_OVERRIDES:
-            out.update(PENDING_SIM_OVERRIDES)
+        """The SimConfig overrides of this split: the suite's, then its own."""
+        out = dict(SUITE_SIM_SETTINGS)
+        out.update(self.sim_overrides)
         return out
 
     def scaled_runs(self, runs_scale: float) -> int:

@@ -38,6 +38,7 @@ class Track:
     trajectory: np.ndarray  # (T, 3) [m, m, rad]
     purposes: np.ndarray  # (T,) DrivingPurpose values
     final_pose: np.ndarray  # (3,)
+    deviation: dict[str, Any] | None = None  # where it left its route (route_deviation)
 
 
 def save_split_figure(panels: Sequence[tuple[Scene, Sequence[Track]]],
