@@ -59,8 +59,8 @@ DIGESTS: dict[str, dict[str, str]] = {
     "dense": {
         "narrow_track_dense1": "0906ec3c897b1dcf",
         "narrow_track_dense2": "a172470a3d9d8882",
-        "parking_lot_dense1": "18e250581c9ca0bf",
-        "parking_lot_dense2": "52c4e2ea20e100b5",
+        "parking_lot_dense1": "4ec84bbdaf94baf0",
+        "parking_lot_dense2": "d4cce162ca881210",
     },
 }
 RUNS = {"trained": (2, 70), "unseen-layout": (20, 7), "unseen-appearance": (10, 14),

@@ -141,7 +141,9 @@ _DRESSINGS = (
     ("parking_lot", _G.DIRT, _G.ASPHALT), ("parking_lot", _G.ASPHALT, _G.GRAVEL),
     ("parking_lot", _G.GRAVEL, _G.DIRT),
 )
-_DENSE = (("narrow_track", 4.0), ("parking_lot", 8.0))  # obstacles added per 100 m of road
+# obstacles added per 100 m of road; the lot has little road outside its zones (44 % of its
+# drivable area is zones), so it takes more candidates to add about as many (6 and 9)
+_DENSE = (("narrow_track", 4.0), ("parking_lot", 24.0))
 _DENSE_SEEDS = (1, 2)
 
 CILDRIVE_V1 = Suite(
