@@ -8,9 +8,14 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+import torch
 
 from cildrive.cli.main import main
+from cildrive.pipelines.benchmark import check_leakage
 from cildrive.rollout.leaderboard import driving_score, leaderboard_metrics, penalty
+from cildrive.rollout.leakage import LeakageError
+from cildrive.rollout.suite import CILDRIVE_V1
+from cildrive.sim.scene_io import scene_digest
 from cildrive.viz.benchmark import benchmark_markdown
 
 
@@ -144,3 +149,46 @@ def test_cli_list(capsys: pytest.CaptureFixture[str]) -> None:
     splits = json.loads(out)["cildrive-v1"]["splits"]
     assert [(s["name"], s["runs"]) for s in splits] == [
         ("trained", 140), ("unseen-layout", 140), ("unseen-appearance", 140), ("dense", 140)]
+
+
+# ---------------------------------------------------------------------------- leakage
+def _with_provenance(tiny_run: Path, tmp_path: Path, split_name: str, runs: list[int]) -> Path:
+    """The tiny run's checkpoint, claiming training episodes of the first scene of a split
+    at that scene's benchmark seed (as if someone had collected at the benchmark's seeds)."""
+    split = CILDRIVE_V1.split(split_name)
+    recipe = split.scenes[0]
+    ck = torch.load(tiny_run / "best.pt", map_location="cpu", weights_only=True)
+    prov = ck["data_provenance"]
+    prov["datasets"][0]["episodes"].append({
+        "scene": recipe.name, "scene_sha256": scene_digest(recipe.build()),
+        "seed_entropy": split.scene_seed(0), "runs": [[r, r] for r in runs]})
+    out = tmp_path / "leaky.pt"
+    torch.save(ck, out)
+    return out
+
+
+def test_benchmark_names_runs_that_repeat_training_episodes(tiny_run: Path,
+                                                            tmp_path: Path) -> None:
+    ck = _with_provenance(tiny_run, tmp_path, "trained", [0, 1, 5])
+    split = CILDRIVE_V1.split("trained")
+    lines: list[str] = []
+    got = check_leakage(ck, [split], 2 / 70, strict=False, warn=lines.append)  # 2 runs a scene
+    first = got["trained"][split.scenes[0].name]
+    assert first["checked"] is True and first["repeated_runs"] == [0, 1]
+    assert got["trained"][split.scenes[1].name]["repeated_runs"] == []
+    assert len(lines) == 1 and lines[0].startswith("warning: 2 of 2 runs repeat training")
+    assert "seed 1010000, runs 0-1" in lines[0]
+    with pytest.raises(LeakageError, match=r"benchmark --strict: split trained, scene "
+                                           r"narrow_track: 2 of 2 runs repeat"):
+        check_leakage(ck, [split], 2 / 70, strict=True, warn=lines.append)
+    # the other split's scenes and seeds are untouched by these episodes
+    clean = check_leakage(ck, [CILDRIVE_V1.split("dense")], 0.03, strict=True)
+    assert all(v["repeated_runs"] == [] for v in clean["dense"].values())
+
+
+def test_benchmark_strict_refuses_before_writing(tiny_run: Path, tmp_path: Path) -> None:
+    ck = _with_provenance(tiny_run, tmp_path, "trained", [0])
+    out = tmp_path / "bench"
+    code = main(["benchmark", "--checkpoint", str(ck), "--out", str(out), "--splits",
+                 "trained", "--runs-scale", "0.01", "--strict", "--no-progress"])
+    assert code == 2 and not out.exists()
