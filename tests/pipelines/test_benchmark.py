@@ -65,7 +65,9 @@ def test_command_accuracy_from_crossings() -> None:
         {"commanded": "left", "taken": "left", "correct": True},
         {"commanded": "straight", "taken": "right", "correct": False}]),
         _run("success", 1.0, crossings=[
-            {"commanded": "left", "taken": "left", "correct": True}])]
+            {"commanded": "left", "taken": "left", "correct": True},
+            # the run ended inside this zone: no exit taken, not counted
+            {"commanded": "right", "taken": None, "correct": None}])]
     m = leaderboard_metrics(runs)
     assert m["command_accuracy"] == pytest.approx(2 / 3)
     assert m["command_accuracy_by_purpose"] == {

@@ -47,8 +47,10 @@ def _per_100(k: int, n: int) -> float:
 
 
 def command_accuracy(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
-    """Correct exits over commanded crossings, pooled and per purpose; ``None`` where no
-    run reports ``crossings`` (before route following is measured)."""
+    """Correct exits over decided crossings, pooled and per purpose, as in
+    ``cildrive evaluate``'s report: a crossing the run ended inside (``correct`` None: it
+    finished, crashed or timed out in the zone) took no exit and does not count. ``None``
+    where no run reports ``crossings`` or none was decided."""
     commanded: dict[str, int] = {}
     correct: dict[str, int] = {}
     seen = False
@@ -58,6 +60,8 @@ def command_accuracy(runs: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
             continue
         seen = True
         for c in crossings:
+            if c.get("correct") is None:
+                continue
             p = str(c.get("commanded"))
             commanded[p] = commanded.get(p, 0) + 1
             correct[p] = correct.get(p, 0) + int(bool(c.get("correct")))
