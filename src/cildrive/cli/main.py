@@ -174,18 +174,53 @@ def cmd_bench_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _memory_line(memory: dict[str, Any] | None) -> str:
+    """The memory part of a bench's one-line summary ("" without one)."""
+    if not memory or not memory.get("samples"):
+        return ""
+    return (f"; RSS {memory['start_rss_mib']:.0f} -> peak {memory['peak_rss_mib']:.0f} MiB "
+            f"({memory['processes']} processes), growth "
+            f"{memory['growth_mib_per_1000_frames']:+.3f} MiB per 1000 frames over "
+            f"{memory['frames']:.0f} frames")
+
+
 def cmd_bench_collect(args: argparse.Namespace) -> int:
     from cildrive.pipelines.bench import bench_collect
 
     result = bench_collect(scene=args.scene, episodes=args.episodes, repeats=args.repeats,
                            workers=args.workers, batch_size=args.batch_size,
-                           route_length_m=args.route_length)
+                           route_length_m=args.route_length, frames=args.frames,
+                           memory=True if args.memory else None)
     if args.json:
         print(dumps_json(result, indent=None))
     else:
         print(f"{result['frames_per_s']:.0f} frames/s recorded, "
               f"{result['bytes_per_frame']:.0f} bytes/frame "
-              f"(median of {args.repeats} runs of {result['frames']} frames)")
+              f"(median of {args.repeats} runs of {result['frames']} frames)"
+              + _memory_line(result["memory"]))
+    return 0
+
+
+def cmd_bench_eval(args: argparse.Namespace) -> int:
+    from cildrive.pipelines.bench_eval import bench_eval
+
+    result = bench_eval(args.checkpoint, scene=args.scene, envs=args.envs, frames=args.frames,
+                        repeats=args.repeats, warmup=args.warmup, seed=args.seed,
+                        dagger=args.dagger, memory=True if args.memory else None,
+                        device=args.device, threads=args.threads)
+    if args.json:
+        print(dumps_json(result, indent=None))
+    else:
+        extra = (f", expert {result['expert_ms_per_step']:.2f}, recording "
+                 f"{result['record_ms_per_step']:.2f}" if args.dagger else "")
+        what = "frames/s recorded (DAgger)" if args.dagger else "frames/s"
+        h, w = result["camera_hw"]
+        print(f"{result['fps']:.0f} {what} ({args.envs} cars, {w}x{h}, median "
+              f"of {args.repeats} runs of {result['steps']} steps; ms/step: render "
+              f"{result['render_ms_per_step']:.2f}, inference "
+              f"{result['inference_ms_per_step']:.2f}, physics+collisions "
+              f"{result['physics_ms_per_step']:.2f}{extra}, other "
+              f"{result['other_ms_per_step']:.2f})" + _memory_line(result["memory"]))
     return 0
 
 
@@ -325,9 +360,31 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--route-length", type=float, default=60.0, metavar="M")
     q.add_argument("--workers", type=int, default=1)
     q.add_argument("--batch-size", type=int, default=8)
+    q.add_argument("--frames", type=int, default=None, metavar="N",
+                   help="instead of --episodes: episodes enough for at least N frames")
     q.add_argument("--repeats", type=int, default=3, help="timed runs; the median is reported")
+    q.add_argument("--memory", action="store_true",
+                   help="sample RSS (with the workers'); on by itself from --frames 20000")
     q.add_argument("--json", action="store_true", help="print one JSON object")
     q.set_defaults(func=cmd_bench_collect)
+    q = bs.add_parser("eval", help="frames per second while a policy drives (batched)")
+    q.add_argument("--checkpoint", required=True, help="the policy that drives (.pt)")
+    q.add_argument("--scene", default="narrow_track")
+    q.add_argument("--envs", type=int, default=16, help="cars driven together")
+    q.add_argument("--frames", type=int, default=1600,
+                   help="frames per timed run (rounded up to a multiple of --envs)")
+    q.add_argument("--repeats", type=int, default=3, help="timed runs; the median is reported")
+    q.add_argument("--warmup", type=non_negative_int, default=10, help="untimed steps first")
+    q.add_argument("--seed", type=non_negative_int, default=0)
+    q.add_argument("--device", default="cpu", help="where the policy runs")
+    q.add_argument("--threads", type=int, default=None,
+                   help="torch threads (default: torch's own choice)")
+    q.add_argument("--dagger", action="store_true",
+                   help="record to HDF5 as collect --checkpoint: the expert labels")
+    q.add_argument("--memory", action="store_true",
+                   help="sample RSS every step; on by itself from 20000 timed frames")
+    q.add_argument("--json", action="store_true", help="print one JSON object")
+    q.set_defaults(func=cmd_bench_eval)
 
     q = sub.add_parser("collect", help="record expert demonstrations to an HDF5 dataset")
     q.add_argument("--scene", action="append", default=None,

@@ -18,6 +18,8 @@ camera frame, the network in eval mode, decoding).
 
 from __future__ import annotations
 
+import contextlib
+import math
 import os
 import platform
 import statistics
@@ -31,8 +33,10 @@ import numpy as np
 import torch
 
 from cildrive.core.errors import ConfigError
+from cildrive.core.memory import RssSampler, memory_report
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.expert.driver import ExpertDriver
+from cildrive.pipelines.bench_eval import MEMORY_AUTO_FRAMES
 from cildrive.policy.device import cpu_has_bf16, pick_device
 from cildrive.policy.network import BRANCH_OF_PURPOSE, BranchedPolicy
 from cildrive.policy.predictor import Predictor
@@ -42,6 +46,9 @@ from cildrive.sim.env import make_config
 from cildrive.sim.vector_env import CILDriveVectorEnv
 from cildrive.training.config import load_config
 from cildrive.training.train import Stepper
+
+MEMORY_INTERVAL_S = 0.25  # bench collect: RSS sampled this often [s]
+MEMORY_WARMUP_SHARE = 0.2  # and fitted after this share of the collection's frames
 
 
 def bench_sim(
@@ -102,40 +109,78 @@ def bench_sim(
     }
 
 
+def collect_episodes_for(frames: int, route_length_m: float) -> int:
+    """Episodes enough for ``frames`` frames: a car that makes its route (at least
+    ``route_length_m`` long) at the cruise speed or slower takes at least
+    ``route_length_m / cruise_speed_mps / control_dt_s`` steps."""
+    sim = SimConfig()
+    steps = route_length_m / sim.cruise_speed_mps / sim.control_dt_s
+    least = max(1, math.floor(steps + 1e-9))  # 143.99999... is 144 steps
+    return max(1, math.ceil(frames / least))
+
+
 def bench_collect(
     scene: str = "parking_lot", episodes: int = 8, repeats: int = 3, workers: int = 1,
     batch_size: int = 8, route_length_m: float = 60.0, seed: int = 0,
+    frames: int | None = None, memory: bool | None = None,
 ) -> dict[str, Any]:
     """Frames recorded to disk per second by ``cildrive collect`` (simulation, camera,
     expert and the HDF5 writer together), and the file's bytes per frame; the median of
-    ``repeats`` collections into a temporary folder."""
+    ``repeats`` collections into a temporary folder.
 
-    rates, sizes, frames = [], [], 0
+    ``frames`` replaces ``episodes`` by :func:`collect_episodes_for` (at least that many
+    frames unless episodes end early). With ``memory`` (None: when a collection records
+    ``MEMORY_AUTO_FRAMES`` frames or more) an :class:`cildrive.core.memory.RssSampler`
+    samples the RSS of this process and its workers every ``MEMORY_INTERVAL_S``; the
+    samples are placed on the frame axis at the collection's mean rate, and ``memory``
+    (the last repeat's) fits the growth after the first ``MEMORY_WARMUP_SHARE`` of them.
+    """
+    if frames is not None:
+        episodes = collect_episodes_for(frames, route_length_m)
+    rates, sizes, recorded = [], [], 0
+    report: dict[str, Any] | None = None
     with tempfile.TemporaryDirectory(prefix="cildrive-bench-") as tmp:
         for k in range(repeats):
             out = Path(tmp) / f"run{k}.h5"
             req = CollectRequest(scenes=(scene,), episodes=episodes, seed=seed, out=str(out),
                                  workers=workers, batch_size=batch_size,
                                  route_length_m=route_length_m, progress=False)
-            t0 = time.perf_counter()
-            summary = collect(req)
-            elapsed = time.perf_counter() - t0
-            frames = summary["frames"]
-            rates.append(frames / elapsed)
-            sizes.append(out.stat().st_size / max(frames, 1))
+            sample = bool(memory) or (memory is None and (frames or 0) >= MEMORY_AUTO_FRAMES)
+            with RssSampler(MEMORY_INTERVAL_S) if sample else contextlib.nullcontext() as rss:
+                t0 = time.perf_counter()
+                summary = collect(req)
+                elapsed = time.perf_counter() - t0
+            recorded = summary["frames"]
+            rates.append(recorded / elapsed)
+            sizes.append(out.stat().st_size / max(recorded, 1))
+            if rss is not None:
+                report = _collect_memory(rss.samples, recorded, elapsed)
+            out.unlink()  # a long collection's files need not pile up
     return {
         "benchmark": "collect",
         "scene": scene,
         "episodes": episodes,
-        "frames": frames,
+        "frames": recorded,
         "workers": workers,
         "batch_size": batch_size,
         "repeats": repeats,
         "frames_per_s": statistics.median(rates),
         "frames_per_s_runs": rates,
         "bytes_per_frame": statistics.median(sizes),
+        "memory": report,
         "cpus": os.cpu_count(),
     }
+
+
+def _collect_memory(samples: Sequence[tuple[float, int, int]], frames: int,
+                    elapsed_s: float) -> dict[str, Any]:
+    """The memory report of a collection's RSS samples (seconds, bytes, processes)."""
+    rate = frames / elapsed_s  # [frames/s]
+    report = memory_report([t * rate for t, _, _ in samples], [r for _, r, _ in samples],
+                           [n for _, _, n in samples],
+                           warmup_frames=MEMORY_WARMUP_SHARE * frames)
+    report["frames_axis"] = "time x mean rate"
+    return report
 
 
 def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[str] = (),
