@@ -33,7 +33,8 @@ EVAL_KEYS = {"benchmark", "mode", "checkpoint", "scene", "envs", "camera_hw", "s
 DAGGER_KEYS = {"expert_ms_per_step", "record_ms_per_step", "episodes_written",
                "frames_written", "bytes_per_frame"}
 MEMORY_KEYS = {"source", "samples", "frames", "warmup_frames", "start_rss_mib",
-               "peak_rss_mib", "end_rss_mib", "growth_mib_per_1000_frames", "processes"}
+               "peak_rss_mib", "end_rss_mib", "growth_mib_per_1000_frames",
+               "growth_halves_mib_per_1000_frames", "processes"}
 
 
 # ------------------------------------------------------------------------ the estimator
@@ -56,12 +57,25 @@ def test_the_slope_is_about_zero_on_flat_noise() -> None:
     assert abs(growth_per_1000_frames(frames, rss)) < 0.04
 
 
+def test_the_halves_tell_a_leak_from_settling() -> None:
+    frames = np.arange(0, 20_000, 100, dtype=np.float64)
+    leak = 200 * MIB + 1024.0 * frames  # 1 KiB a frame, all along
+    settling = 200 * MIB + np.minimum(frames, 10_000) * 1024.0  # then flat
+    halves = memory_report(frames, leak, [1], warmup_frames=0)[
+        "growth_halves_mib_per_1000_frames"]
+    assert halves == pytest.approx([1000 / 1024] * 2, rel=1e-12)
+    halves = memory_report(frames, settling, [1], warmup_frames=0)[
+        "growth_halves_mib_per_1000_frames"]
+    assert halves[0] == pytest.approx(1000 / 1024, rel=1e-12) and halves[1] == 0.0
+
+
 def test_the_report_fits_after_the_warmup_only() -> None:
     frames = np.arange(0, 1000, 10, dtype=np.float64)
     rss = np.where(frames < 200, 100 * MIB + frames * MIB, 400 * MIB)  # grows, then flat
     report = memory_report(frames, rss, [1] * 50 + [3] * 50, warmup_frames=200)
     assert set(report) == MEMORY_KEYS
     assert report["growth_mib_per_1000_frames"] == 0.0
+    assert report["growth_halves_mib_per_1000_frames"] == [0.0, 0.0]
     assert report["samples"] == 80 and report["frames"] == 790.0
     assert report["start_rss_mib"] == report["end_rss_mib"] == 400.0
     assert report["peak_rss_mib"] == 400.0 and report["processes"] == 3

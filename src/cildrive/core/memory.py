@@ -5,7 +5,8 @@ memory flat: RSS is sampled during the run and :func:`growth_per_1000_frames` fi
 least-squares line to the samples taken after the warm-up. A leak of ``b`` bytes per
 frame shows as a slope of ``1000 b``; allocator noise averages out.
 
-RSS is read from ``/proc/<pid>/status`` (``VmRSS``) on Linux, or from psutil where
+RSS is read from ``/proc/<pid>/statm`` (resident pages, the ``VmRSS`` of
+``/proc/<pid>/status``) on Linux, or from psutil where
 that is installed; a process's children (collection workers) are found in
 ``/proc/<pid>/task/<tid>/children`` (or by psutil). :func:`tree_rss_bytes` sums the
 process and all its descendants. Where neither source exists, :func:`rss_source` is
@@ -32,13 +33,22 @@ except ImportError:
 
 MIB = 1024.0 * 1024.0  # [bytes]
 PROC = Path("/proc")
+PAGE_BYTES = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096  # [bytes]
 
 
 def rss_source() -> str | None:
     """Where RSS is read: ``"/proc"``, ``"psutil"``, or None (not measurable here)."""
-    if (PROC / "self" / "status").is_file():
+    if (PROC / "self" / "statm").is_file():
         return "/proc"
     return "psutil" if PSUTIL is not None else None
+
+
+def _read(path: str) -> str | None:
+    try:
+        with open(path, "rb") as f:
+            return f.read().decode()
+    except OSError:  # the process or thread ended meanwhile
+        return None
 
 
 def process_rss_bytes(pid: int | None = None) -> int | None:
@@ -46,14 +56,9 @@ def process_rss_bytes(pid: int | None = None) -> int | None:
     or RSS cannot be read here."""
     pid = os.getpid() if pid is None else int(pid)
     if rss_source() == "/proc":
-        try:
-            text = (PROC / str(pid) / "status").read_text()
-        except OSError:  # the process ended meanwhile
-            return None
-        for line in text.splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) * 1024  # the kernel writes kB (KiB)
-        return None  # a zombie has no VmRSS
+        # statm's second field is VmRSS in pages, and far cheaper to read than status
+        text = _read(f"/proc/{pid}/statm")
+        return None if text is None else int(text.split()[1]) * PAGE_BYTES
     ps = PSUTIL
     if ps is None:
         return None
@@ -79,14 +84,12 @@ def descendants(pid: int | None = None) -> list[int]:
     while todo:
         p = todo.pop()
         try:
-            tasks = list((PROC / str(p) / "task").iterdir())
+            tasks = os.listdir(f"/proc/{p}/task")  # a child belongs to the thread that forked it
         except OSError:
             continue
-        for task in tasks:
-            try:
-                kids = [int(v) for v in (task / "children").read_text().split()]
-            except (OSError, ValueError):
-                continue
+        for tid in tasks:
+            text = _read(f"/proc/{p}/task/{tid}/children")
+            kids = [int(v) for v in text.split()] if text else []
             out.extend(kids)
             todo.extend(kids)
     return out
@@ -130,7 +133,8 @@ def growth_per_1000_frames(frames: Sequence[float] | np.ndarray,
 def memory_report(frames: Sequence[float], rss_bytes: Sequence[float],
                   processes: Sequence[int], warmup_frames: float) -> dict[str, Any]:
     """The ``memory`` object of a bench: start, peak and end RSS [MiB] and the growth
-    [MiB per 1,000 frames] fitted over the samples at or after ``warmup_frames``.
+    [MiB per 1,000 frames] fitted over the samples at or after ``warmup_frames``, and
+    over each half of them apart.
 
     ``frames[k]`` is how many frames were done when ``rss_bytes[k]`` (of ``processes[k]``
     processes) was sampled.
@@ -151,8 +155,17 @@ def memory_report(frames: Sequence[float], rss_bytes: Sequence[float],
         "peak_rss_mib": float(r.max() / MIB),
         "end_rss_mib": float(r[-1] / MIB),
         "growth_mib_per_1000_frames": growth_per_1000_frames(f[fit], r[fit]),
+        # a leak grows alike in both halves; memory still settling, in the first only
+        "growth_halves_mib_per_1000_frames": [growth_per_1000_frames(f[h], r[h])
+                                              for h in _halves(fit)],
         "processes": int(max(processes)),
     }
+
+
+def _halves(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The first and the second half (by index) of the True entries of ``mask``."""
+    idx = np.flatnonzero(mask)
+    return idx[: idx.size // 2], idx[idx.size // 2:]
 
 
 class RssSampler:

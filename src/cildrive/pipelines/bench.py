@@ -9,6 +9,11 @@ median of ``repeats`` timed runs after a warm-up. The expert's own time is measu
 halves of a step apart (physics with collisions, and rendering with read-back) so that a
 shortfall can be located.
 
+``bench collect`` (:func:`bench_collect`) times ``cildrive collect`` itself, and with
+``memory`` samples the resident memory of this process and its workers
+(:class:`cildrive.core.memory.RssSampler`) to report its growth per 1,000 frames.
+``bench eval`` lives in :mod:`cildrive.pipelines.bench_eval`.
+
 ``bench train`` (:func:`bench_train`) times the real training step
 (:class:`cildrive.training.train.Stepper`: autocast by the config's precision, loss, backward,
 Adam) on synthetic batches at the config's input and batch size, and the runtime's
