@@ -34,7 +34,7 @@ DAGGER_KEYS = {"expert_ms_per_step", "record_ms_per_step", "episodes_written",
                "frames_written", "bytes_per_frame"}
 MEMORY_KEYS = {"source", "samples", "frames", "warmup_frames", "start_rss_mib",
                "peak_rss_mib", "end_rss_mib", "growth_mib_per_1000_frames",
-               "growth_halves_mib_per_1000_frames", "processes"}
+               "growth_halves_mib_per_1000_frames", "processes", "processes_fitted"}
 
 
 # ------------------------------------------------------------------------ the estimator
@@ -61,10 +61,11 @@ def test_the_halves_tell_a_leak_from_settling() -> None:
     frames = np.arange(0, 20_000, 100, dtype=np.float64)
     leak = 200 * MIB + 1024.0 * frames  # 1 KiB a frame, all along
     settling = 200 * MIB + np.minimum(frames, 10_000) * 1024.0  # then flat
-    halves = memory_report(frames, leak, [1], warmup_frames=0)[
+    halves = memory_report(frames, leak, [1] * frames.size, warmup_frames=0)[
         "growth_halves_mib_per_1000_frames"]
     assert halves == pytest.approx([1000 / 1024] * 2, rel=1e-12)
-    halves = memory_report(frames, settling, [1], warmup_frames=0)[
+    halves = memory_report(frames, settling, [1] * frames.size,
+                           warmup_frames=0)[
         "growth_halves_mib_per_1000_frames"]
     assert halves[0] == pytest.approx(1000 / 1024, rel=1e-12) and halves[1] == 0.0
 
@@ -72,15 +73,30 @@ def test_the_halves_tell_a_leak_from_settling() -> None:
 def test_the_report_fits_after_the_warmup_only() -> None:
     frames = np.arange(0, 1000, 10, dtype=np.float64)
     rss = np.where(frames < 200, 100 * MIB + frames * MIB, 400 * MIB)  # grows, then flat
-    report = memory_report(frames, rss, [1] * 50 + [3] * 50, warmup_frames=200)
+    report = memory_report(frames, rss, [1] * 10 + [3] * 90, warmup_frames=200)
     assert set(report) == MEMORY_KEYS
     assert report["growth_mib_per_1000_frames"] == 0.0
     assert report["growth_halves_mib_per_1000_frames"] == [0.0, 0.0]
     assert report["samples"] == 80 and report["frames"] == 790.0
     assert report["start_rss_mib"] == report["end_rss_mib"] == 400.0
     assert report["peak_rss_mib"] == 400.0 and report["processes"] == 3
+    assert report["processes_fitted"] == 3
+
+
+def test_the_report_leaves_out_samples_of_another_process_count() -> None:
+    frames = np.arange(0, 1000, 10, dtype=np.float64)
+    rss = np.full(frames.size, 900 * MIB)
+    processes = np.full(frames.size, 3)
+    rss[-10:], processes[-10:] = 300 * MIB, 1  # the workers have ended
+    rss[40], processes[40] = 1800 * MIB, 4  # a forked child shows its parent's pages
+    report = memory_report(frames, rss, processes, warmup_frames=0)
+    assert report["growth_mib_per_1000_frames"] == 0.0 and report["samples"] == 89
+    assert report["processes_fitted"] == 3 and report["processes"] == 4
+    assert report["peak_rss_mib"] == 1800.0 and report["end_rss_mib"] == 300.0
     with pytest.raises(ValueError, match="1-D"):
         least_squares_slope([1.0, 2.0], [1.0])
+    with pytest.raises(ValueError, match="one length"):
+        memory_report(frames, rss, [1], warmup_frames=0)
 
 
 def test_the_tree_holds_the_children() -> None:

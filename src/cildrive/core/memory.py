@@ -134,18 +134,30 @@ def memory_report(frames: Sequence[float], rss_bytes: Sequence[float],
                   processes: Sequence[int], warmup_frames: float) -> dict[str, Any]:
     """The ``memory`` object of a bench: start, peak and end RSS [MiB] and the growth
     [MiB per 1,000 frames] fitted over the samples at or after ``warmup_frames``, and
-    over each half of them apart.
+    over each half of them apart. Of those, only samples with the most common process
+    count are fitted (``processes_fitted``).
 
     ``frames[k]`` is how many frames were done when ``rss_bytes[k]`` (of ``processes[k]``
     processes) was sampled.
     """
     f = np.asarray(frames, dtype=np.float64)
     r = np.asarray(rss_bytes, dtype=np.float64)
+    n = np.asarray(processes, dtype=np.int64)
+    if not f.shape == r.shape == n.shape or f.ndim != 1:
+        raise ValueError(f"frames, rss_bytes and processes must be 1-D of one length, got "
+                         f"{f.shape}, {r.shape}, {n.shape}")
     if f.size == 0:
         return {"source": rss_source(), "samples": 0}
     fit = f >= warmup_frames
     if fit.sum() < 2:  # too short a run: fit what there is
         fit = np.ones_like(fit)
+    # Only samples of the usual process count: not those of the tail where workers have
+    # ended one by one, nor those of a short-lived child (git, for the code version)
+    # that right after its fork shows its parent's pages.
+    counts = np.bincount(n[fit])
+    usual = fit & (n == int(np.argmax(counts)))
+    if usual.sum() >= 2:
+        fit = usual
     return {
         "source": rss_source(),
         "samples": int(fit.sum()),
@@ -158,7 +170,8 @@ def memory_report(frames: Sequence[float], rss_bytes: Sequence[float],
         # a leak grows alike in both halves; memory still settling, in the first only
         "growth_halves_mib_per_1000_frames": [growth_per_1000_frames(f[h], r[h])
                                               for h in _halves(fit)],
-        "processes": int(max(processes)),
+        "processes": int(n.max()),
+        "processes_fitted": int(n[fit][0]),
     }
 
 
