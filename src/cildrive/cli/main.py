@@ -181,7 +181,8 @@ def _memory_line(memory: dict[str, Any] | None) -> str:
     return (f"; RSS {memory['start_rss_mib']:.0f} -> peak {memory['peak_rss_mib']:.0f} MiB "
             f"({memory['processes']} processes), growth "
             f"{memory['growth_mib_per_1000_frames']:+.3f} MiB per 1000 frames over "
-            f"{memory['frames']:.0f} frames")
+            f"{memory['frames']:.0f} frames"
+            + (" (under 20000 frames: not conclusive)" if memory["frames"] < 20_000 else ""))
 
 
 def cmd_bench_collect(args: argparse.Namespace) -> int:
