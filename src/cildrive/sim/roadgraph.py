@@ -81,17 +81,25 @@ class Route:
         arc = self.arc_m
         i0 = max(int(np.searchsorted(arc, lo_m)) - 1, 0)
         i1 = min(int(np.searchsorted(arc, hi_m)) + 1, len(arc) - 1)
-        a = self.points[i0:i1]
-        b = self.points[i0 + 1 : i1 + 1]
-        ab = b - a
-        ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
-        t = np.clip(np.einsum("ij,ij->i", xy - a, ab) / ab2, 0.0, 1.0)
-        foot = a + t[:, None] * ab
-        d2 = np.einsum("ij,ij->i", xy - foot, xy - foot)
-        j = int(np.argmin(d2))
-        cross = ab[j, 0] * (xy[1] - a[j, 1]) - ab[j, 1] * (xy[0] - a[j, 0])
-        lateral = math.copysign(math.sqrt(float(d2[j])), cross)
-        return float(arc[i0 + j] + t[j] * math.sqrt(float(ab2[j]))), lateral
+        j, t, d2, ab2 = nearest_segment(self.points[i0 : i1 + 1], xy)
+        a, b = self.points[i0 + j], self.points[i0 + j + 1]
+        cross = (b[0] - a[0]) * (xy[1] - a[1]) - (b[1] - a[1]) * (xy[0] - a[0])
+        lateral = math.copysign(math.sqrt(d2), cross)
+        return float(arc[i0 + j] + t * math.sqrt(ab2)), lateral
+
+
+def nearest_segment(points: np.ndarray, xy: np.ndarray) -> tuple[int, float, float, float]:
+    """The segment of the polyline ``points`` (K, 2) nearest to ``xy``: (its index j, from
+    ``points[j]`` to ``points[j + 1]``; the foot's parameter t in [0, 1] along it; the
+    squared distance [m^2]; the segment's squared length [m^2], at least 1e-12)."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
+    t = np.clip(np.einsum("ij,ij->i", xy - a, ab) / ab2, 0.0, 1.0)
+    foot = a + t[:, None] * ab
+    d2 = np.einsum("ij,ij->i", xy - foot, xy - foot)
+    j = int(np.argmin(d2))
+    return j, float(t[j]), float(d2[j]), float(ab2[j])
 
 
 class RoadGraph:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from cildrive.sim.roadgraph import Route
+from cildrive.sim.roadgraph import Route, nearest_segment
 from cildrive.sim.scene import Scene
 
 OFF_ROUTE_MARGIN_M = 1.0  # beyond the route road's half width before "off route" [m]
@@ -225,11 +225,12 @@ class RouteCheck:
         point = shapely.Point(float(xy[0]), float(xy[1]))
         near = self.road_tree.query(point, predicate="dwithin",
                                     distance=float(self.road_widths_m.max()) / 2.0)
-        for r in sorted(near.tolist(), key=lambda r: shapely.distance(self.road_lines[r], point)):
+        dist = {r: float(shapely.distance(self.road_lines[r], point)) for r in near.tolist()}
+        for r in sorted(dist, key=dist.__getitem__):
             rid = self.road_ids[r]
             if rid in v.route_roads:
                 continue
-            if shapely.distance(self.road_lines[r], point) <= self.road_widths_m[r] / 2.0:
+            if dist[r] <= self.road_widths_m[r] / 2.0:
                 last = v.passes[-1]["intersection"] if v.passes else None
                 return {"kind": OFF_ROUTE, "x": float(xy[0]), "y": float(xy[1]),
                         "time_s": time_s, "intersection": last, "road_taken": rid,
@@ -240,11 +241,6 @@ class RouteCheck:
 
 def _nearest_on(points: np.ndarray, xy: np.ndarray) -> tuple[float, float]:
     """(distance [m] from ``xy`` to the polyline, its heading there [rad])."""
-    a, b = points[:-1], points[1:]
-    ab = b - a
-    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
-    t = np.clip(np.einsum("ij,ij->i", xy - a, ab) / ab2, 0.0, 1.0)
-    foot = a + t[:, None] * ab
-    d2 = np.einsum("ij,ij->i", xy - foot, xy - foot)
-    j = int(np.argmin(d2))
-    return math.sqrt(float(d2[j])), math.atan2(float(ab[j, 1]), float(ab[j, 0]))
+    j, _, d2, _ = nearest_segment(points, xy)
+    d = points[j + 1] - points[j]
+    return math.sqrt(d2), math.atan2(float(d[1]), float(d[0]))
