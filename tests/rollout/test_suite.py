@@ -9,10 +9,10 @@ import pytest
 from cildrive.core.errors import ConfigError
 from cildrive.pipelines.demo import DemoPlan
 from cildrive.rollout.evaluate import run_evaluation
-from cildrive.rollout.suite import CILDRIVE_V1, EVAL_SEEDS, SUITES, get_suite
+from cildrive.rollout.suite import CILDRIVE_V1, CILDRIVE_V1_VAL, EVAL_SEEDS, SUITES, get_suite
 from cildrive.sim.camera import Appearance, AppearanceStyle
 from cildrive.sim.config import SimConfig, StartMode
-from cildrive.sim.generator import TEST_GENERATOR_SEEDS
+from cildrive.sim.generator import TEST_GENERATOR_SEEDS, VALIDATION_GENERATOR_SEEDS
 from cildrive.sim.scene_io import dump_scene, scene_digest
 
 # The first 16 hex digits of the SHA-256 of each scene's YAML. A failure here means the
@@ -80,7 +80,8 @@ def test_splits_runs_and_order() -> None:
     for s in CILDRIVE_V1.splits:
         assert (len(s.scenes), s.runs_per_scene) == RUNS[s.name]
         assert 140 <= s.runs <= 144
-    assert SUITES == {"cildrive-v1": CILDRIVE_V1} and CILDRIVE_V1.version == 1
+    assert SUITES == {"cildrive-v1": CILDRIVE_V1, "cildrive-v1-val": CILDRIVE_V1_VAL}
+    assert CILDRIVE_V1.version == 1
 
 
 def test_seeds_are_reserved_and_disjoint() -> None:
@@ -153,3 +154,47 @@ def test_expert_is_fair(split: str, index: int, tmp_path) -> None:  # type: igno
     report = run_evaluation(str(path), driver="expert", runs=24, seed=s.scene_seed(index),
                             sim_overrides=s.sim_settings(), progress=False).report
     assert report["success_rate"] >= 0.99, report["per_run"]
+
+
+VAL_DIGESTS: dict[str, dict[str, str]] = {
+    "trained": {"narrow_track": "12aa7ce57dcc3dce", "parking_lot": "9cbcde8b552b895f"},
+    "unseen-layout": {
+        "parking_lot_seed900000": "26ed4317f9e668df", "parking_lot_seed900001": "b6b1089c2155203c",
+        "parking_lot_seed900002": "d17cb61febf77dec", "parking_lot_seed900003": "167d644b61e1e7e0",
+        "parking_lot_seed900004": "f51e0f38b1853cb7", "parking_lot_seed900005": "ce8bda7b1a3f4f32",
+        "narrow_track_seed900006": "21e8ccc7d1539c8e",
+        "narrow_track_seed900007": "4a756e11875dbb73",
+        "narrow_track_seed900008": "8f8a18a884d985fa",
+        "narrow_track_seed900009": "d00066d25e162fa0",
+        "narrow_track_seed900010": "74aea704d3bef998",
+        "narrow_track_seed900011": "78162dc8f7df97f5"},
+    "unseen-appearance": {
+        "narrow_track_gravel_on_asphalt": "1b49e5dc65ee8eae",
+        "narrow_track_concrete_on_grass": "65016330b7264f41",
+        "narrow_track_asphalt_on_gravel": "7d1f86f32ca0e88b",
+        "parking_lot_dirt_on_grass": "5da03af6c572814e",
+        "parking_lot_concrete_on_gravel": "8852eec0571bd4a1",
+        "parking_lot_asphalt_on_concrete": "55cd1c074d0b976e"},
+    "dense": {"narrow_track_dense3": "20a299f6ff7fdaf8", "parking_lot_dense3": "44d01c1d22f65c31"},
+}
+
+
+@pytest.mark.parametrize("split", [
+    "trained", pytest.param("unseen-layout", marks=pytest.mark.slow), "unseen-appearance",
+    "dense"])
+def test_the_validation_suite_is_frozen_too(split: str) -> None:
+    got = {r.name: scene_digest(r.build())[:16] for r in CILDRIVE_V1_VAL.split(split).scenes}
+    assert got == VAL_DIGESTS[split]
+
+
+def test_validation_and_test_suites_share_no_scene_and_no_seed() -> None:
+    test_names = {(s.name, r.name) for s in CILDRIVE_V1.splits for r in s.scenes
+                  if r.kind != "builtin"}
+    val_names = {(s.name, r.name) for s in CILDRIVE_V1_VAL.splits for r in s.scenes
+                 if r.kind != "builtin"}
+    assert not test_names & val_names
+    seeds = [{s.scene_seed(i) for i in range(len(s.scenes))} for s in CILDRIVE_V1.splits]
+    val_seeds = [{s.scene_seed(i) for i in range(len(s.scenes))} for s in CILDRIVE_V1_VAL.splits]
+    assert not set().union(*seeds) & set().union(*val_seeds)
+    layouts = CILDRIVE_V1_VAL.split("unseen-layout").scenes
+    assert {r.seed for r in layouts} <= set(VALIDATION_GENERATOR_SEEDS)

@@ -43,13 +43,16 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
         raise CildriveError("benchmark: give --checkpoint C or --driver expert")
     if args.out is None:
         raise CildriveError("benchmark: --out DIR is required")
+    if args.no_expert and args.checkpoint is None:
+        raise CildriveError("benchmark: --no-expert applies to a --checkpoint run")
     from cildrive.pipelines.benchmark import BenchmarkRequest, run_benchmark
 
     splits = [s.strip() for s in args.splits.split(",") if s.strip()] if args.splits else None
     req = BenchmarkRequest(suite=args.suite, out_dir=args.out, checkpoint=args.checkpoint,
                            splits=splits, runs_scale=args.runs_scale, device=args.device,
                            batch_size=args.batch_size, force=args.force,
-                           progress=not args.no_progress, strict=args.strict)
+                           progress=not args.no_progress, strict=args.strict,
+                           with_expert=not args.no_expert)
     report, path = run_benchmark(req)
     written = [str(path), str(path.parent / report["files"]["markdown"]),
                *(str(path.parent / r["figure"]) for r in report["rows"])]
@@ -96,6 +99,9 @@ def add_commands(sub: Any) -> None:
                    help="discard an existing report and its cached results")
     q.add_argument("--strict", action="store_true",
                    help="refuse runs that repeat an episode the policy was trained on")
+    q.add_argument("--no-expert", action="store_true",
+                   help="with --checkpoint: the policy's rows only, not the expert's beside "
+                        "them (half the time)")
     q.add_argument("--json", action="store_true", help="print the report as one JSON object")
     q.add_argument("--no-progress", action="store_true", help="no progress bars")
     q.set_defaults(func=cmd_benchmark)

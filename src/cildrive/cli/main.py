@@ -243,6 +243,16 @@ def _collection_config(args: argparse.Namespace) -> Any:
     return load_settings(CollectionConfig, args.config, [*args.overrides, *flags])
 
 
+def _generated_specs(ranges: list[str] | None, any_materials: bool) -> tuple[str, ...]:
+    from cildrive.sim.generator import expand_range
+
+    specs = [spec.text for r in ranges or () for spec in expand_range(r,
+                                                                      any_materials=any_materials)]
+    if len(set(specs)) != len(specs):
+        raise CildriveError("collect: the --generated ranges overlap")
+    return tuple(specs)
+
+
 def cmd_collect(args: argparse.Namespace) -> int:
     from cildrive.rollout.collect import CollectRequest, collect
 
@@ -252,11 +262,17 @@ def cmd_collect(args: argparse.Namespace) -> int:
     if args.print_config:
         print_config(cfg)
         return 0
-    missing = [f"--{k}" for k in ("scene", "episodes", "seed", "out") if getattr(args, k) is None]
+    missing = [f"--{k}" for k in ("episodes", "seed", "out") if getattr(args, k) is None]
+    if args.scene is None and args.generated is None:
+        missing.insert(0, "--scene or --generated")
     if missing:
         raise CildriveError(f"collect: {', '.join(missing)} required")
+    if args.any_materials and args.generated is None:
+        raise CildriveError("collect: --any-materials applies to --generated scenes; give "
+                            "--generated KIND:A-B")
     req = CollectRequest(
-        scenes=tuple(args.scene), episodes=args.episodes, seed=args.seed, out=args.out,
+        scenes=tuple(args.scene or ()) + _generated_specs(args.generated, args.any_materials),
+        episodes=args.episodes, seed=args.seed, out=args.out,
         workers=cfg.workers, batch_size=cfg.batch_size,
         mode="resume" if args.resume else ("force" if args.force else "create"),
         checkpoint=args.checkpoint, expert_share=cfg.expert_share,
@@ -389,8 +405,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser("collect", help="record expert demonstrations to an HDF5 dataset")
     q.add_argument("--scene", action="append", default=None,
-                   help="built-in name or scene YAML path; repeat for several scenes "
-                        "(required)")
+                   help="built-in name, scene YAML path or generated:KIND:SEED; repeat for "
+                        "several scenes (this or --generated is required)")
+    q.add_argument("--generated", action="append", default=None, metavar="KIND:A-B",
+                   help="generated scenes of seeds A to B, e.g. parking_lot:0-199; repeat "
+                        "for several ranges (the benchmark's seeds 1000000-1000999 are "
+                        "refused)")
+    q.add_argument("--any-materials", action="store_true",
+                   help="redress each --generated scene in a pair of road and ground "
+                        "materials drawn from its seed (all five materials)")
     q.add_argument("--episodes", type=int, default=None, help="episodes per scene (required)")
     q.add_argument("--seed", type=non_negative_int, default=None,
                    help="root seed of all episodes (required)")

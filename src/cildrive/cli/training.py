@@ -66,6 +66,31 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_recipe_generalist(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from cildrive.pipelines.recipe import FULL, QUICK, run_generalist
+
+    plan = QUICK if args.quick else FULL
+    changes: dict[str, Any] = {}
+    if args.scenes_per_kind is not None:
+        changes["scenes_per_kind"] = args.scenes_per_kind
+    if args.dagger_rounds is not None:
+        changes["dagger_rounds"] = args.dagger_rounds
+    if args.workers is not None:
+        changes["workers"] = args.workers
+    if args.seed is not None:
+        changes["overrides"] = (*plan.overrides, f"train.seed={args.seed}")
+    if args.set:
+        changes["overrides"] = (*changes.get("overrides", plan.overrides), *args.set)
+    if args.no_benchmark:
+        changes["benchmark_runs_scale"] = 0.0
+    if changes:
+        plan = dataclasses.replace(plan, **changes)
+    run_generalist(args.out, plan=plan, force=args.force, progress=not args.no_progress)
+    return 0
+
+
 def add_commands(sub: Any, bench: Any) -> None:
     """Add ``train``, ``export`` and ``demo`` to ``sub``, and ``train`` to the bench ones."""
     q = sub.add_parser("demo", help="collect, train and evaluate end to end; one report")
@@ -75,6 +100,28 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--force", action="store_true", help="replace a demo already in DIR")
     q.add_argument("--no-progress", action="store_true", help="no progress bars")
     q.set_defaults(func=cmd_demo)
+
+    recipe = sub.add_parser("recipe", help="shipped end-to-end training recipes")
+    rs = recipe.add_subparsers(dest="recipe_command", metavar="RECIPE", required=True)
+    q = rs.add_parser("generalist", help="a policy for scenes it never saw: expert data from "
+                      "many generated scenes, DAgger across scenes, the benchmark, one "
+                      "small checkpoint (docs/generalization.md); rerun to resume")
+    q.add_argument("--out", required=True, metavar="DIR", help="the recipe's folder")
+    q.add_argument("--quick", action="store_true",
+                   help="every stage at toy sizes (a few minutes; its numbers mean nothing)")
+    q.add_argument("--scenes-per-kind", type=int, default=None, metavar="N",
+                   help="generated expert scenes of each kind (default 60)")
+    q.add_argument("--dagger-rounds", type=int, default=None, metavar="K",
+                   help="DAgger rounds (default 2)")
+    q.add_argument("--seed", type=int, default=None, help="the training seed (default 0)")
+    q.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override a key of the generalist training config")
+    q.add_argument("--workers", type=int, default=None,
+                   help="collection processes (default 1)")
+    q.add_argument("--no-benchmark", action="store_true", help="skip the benchmark stage")
+    q.add_argument("--force", action="store_true", help="start over, replacing DIR's run")
+    q.add_argument("--no-progress", action="store_true", help="no progress bars")
+    q.set_defaults(func=cmd_recipe_generalist)
 
     q = sub.add_parser("train", help="train a conditional policy on recorded datasets")
     q.add_argument("--data", nargs="+", required=True, metavar="H5", help="dataset files")

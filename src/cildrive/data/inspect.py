@@ -63,6 +63,9 @@ def inspect_dataset(path: str | os.PathLike[str]) -> dict[str, Any]:
     return summary
 
 
+MAX_SCENES_LISTED = 8  # the text summary names this many scenes; --json has every one
+
+
 def format_summary(s: dict[str, Any]) -> str:
     """The summary as text: counts, then a bar chart of the steering labels.
 
@@ -77,8 +80,11 @@ def format_summary(s: dict[str, Any]) -> str:
     if s["bytes_per_frame"]:
         lines.append(f"  file {s['file_bytes'] / 2**20:.1f} MiB, "
                      f"{s['bytes_per_frame'] / 1024:.1f} KiB per frame")
+    shown = s["scenes"][:MAX_SCENES_LISTED]
+    more = len(s["scenes"]) - len(shown)
     lines.append("  scenes:   " + ", ".join(
-        f"{sc['name']} ({sc['episodes']} ep, {sc['frames']} fr)" for sc in s["scenes"]))
+        f"{sc['name']} ({sc['episodes']} ep, {sc['frames']} fr)" for sc in shown)
+        + (f", and {more} more (--json lists all)" if more else ""))
     lines.append("  outcomes: " + ", ".join(f"{k} {v}" for k, v in s["outcomes"].items())
                  + f"; noise on in {s['noise_episodes']} episodes")
     total = max(s["frames"], 1)

@@ -39,6 +39,7 @@ from cildrive.core.checks import positive
 from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.io import atomic_path, write_json, write_text_atomic
 from cildrive.core.provenance import code_version
+from cildrive.policy.checkpoint import resolve_checkpoint
 from cildrive.policy.predictor import Predictor
 from cildrive.rollout.drivers import load_policy
 from cildrive.rollout.evaluate import run_evaluation
@@ -70,6 +71,7 @@ class BenchmarkRequest:
     force: bool = False  # discard an earlier report and its cached results
     progress: bool = True
     strict: bool = False  # refuse runs that repeat a training episode
+    with_expert: bool = True  # with a checkpoint: drive the expert's rows too
 
 
 def check_leakage(checkpoint: str | os.PathLike[str], splits: Sequence[Split],
@@ -248,8 +250,9 @@ def run_benchmark(req: BenchmarkRequest) -> tuple[dict[str, Any], Path]:
     if req.checkpoint is not None:
         predictor = load_policy(req.checkpoint, device=req.device)
         checkpoint_info = dict(predictor.info, path=str(req.checkpoint),
-                               sha256=_sha256(req.checkpoint))
-    drivers = ["policy", "expert"] if predictor is not None else ["expert"]
+                               sha256=_sha256(resolve_checkpoint(req.checkpoint)))
+    drivers = (["policy", "expert"] if req.with_expert else ["policy"]) \
+        if predictor is not None else ["expert"]
     state = {"schema": REPORT_SCHEMA, "suite": suite.name, "suite_version": suite.version,
              "runs_scale": req.runs_scale, "drivers": drivers,
              "checkpoint_sha256": checkpoint_info["sha256"] if checkpoint_info else None}

@@ -41,6 +41,31 @@ FORMAT = "cildrive-checkpoint"
 FORMAT_VERSION = 1
 
 
+PRETRAINED_PREFIX = "pretrained:"  # --checkpoint pretrained:NAME: a checkpoint shipped inside
+PRETRAINED_DIR = Path(__file__).resolve().parent.parent / "pretrained"  # cildrive/pretrained
+
+
+def shipped_checkpoints() -> list[str]:
+    """The names of the checkpoints shipped with cildrive (``pretrained:NAME``)."""
+    return sorted(p.stem for p in PRETRAINED_DIR.glob("*.pt"))
+
+
+def resolve_checkpoint(path: str | os.PathLike[str]) -> Path:
+    """The file of a checkpoint argument: ``pretrained:NAME`` is a shipped one (a
+    :class:`CheckpointError` naming the shipped ones if there is none of that name), any
+    other text a path."""
+    text = os.fspath(path)
+    if not text.startswith(PRETRAINED_PREFIX):
+        return Path(text)
+    name = text[len(PRETRAINED_PREFIX):]
+    file = PRETRAINED_DIR / f"{name}.pt"
+    if not name or "/" in name or not file.is_file():
+        shipped = ", ".join(PRETRAINED_PREFIX + n for n in shipped_checkpoints()) or "none"
+        raise CheckpointError(f"no shipped checkpoint of that name; shipped: {shipped}",
+                              file=text)
+    return file
+
+
 def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path:
     """Write ``state`` (see the module docstring; format fields are added) atomically."""
     path = Path(path)
@@ -55,8 +80,9 @@ def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path
 
 def load_checkpoint(path: str | os.PathLike[str],
                     map_location: str | torch.device = "cpu") -> dict[str, Any]:
-    """A checkpoint's dict, checked for format, version, types and purpose mapping."""
-    path = Path(path)
+    """A checkpoint's dict, checked for format, version, types and purpose mapping.
+    ``path`` may name a shipped checkpoint (``pretrained:NAME``, :func:`resolve_checkpoint`)."""
+    path = resolve_checkpoint(path)
     file = str(path)
     if not path.is_file():
         raise CheckpointError("no such file", file=file)

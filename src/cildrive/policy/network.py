@@ -34,6 +34,7 @@ from torch import nn
 from cildrive.core.errors import CheckpointError, ConfigError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.config import Branching, ModelConfig
+from cildrive.policy.convnet import WIDTHS, build_convnet
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +45,13 @@ SPEED_SCALE_MPS = 5.0  # speeds are divided by this before entering the network
 
 
 def create_backbone(cfg: ModelConfig) -> nn.Module:
-    """A timm backbone without its classifier, built offline (no weights downloaded)."""
+    """A timm backbone without its classifier, built offline (no weights downloaded), or
+    one of cildrive's small ConvNets (:mod:`cildrive.policy.convnet`)."""
+    if cfg.backbone in WIDTHS:
+        model: nn.Module = build_convnet(cfg.backbone, cfg.input_height, cfg.input_width)
+        if cfg.pretrained_path:
+            _load_backbone_weights(model, Path(cfg.pretrained_path))
+        return model
     try:
         model = timm.create_model(cfg.backbone, pretrained=False, num_classes=0)
     except RuntimeError as exc:  # timm's "Unknown model"

@@ -16,6 +16,12 @@ With a ``checkpoint`` (``cildrive collect --checkpoint C``), the learned policy 
 the expert labels every frame (:class:`cildrive.rollout.drivers.LearnerDriven`, one
 round of DAgger, Ross et al. 2011); the recorded ``applied_*`` fields are then the
 policy's commands.
+
+Scenes may be generated ones (``generated:KIND:SEED[:any-materials]``, or a range with
+``collect --generated KIND:A-B``), for data from a distribution of layouts; their seeds
+must lie outside :data:`cildrive.sim.generator.TEST_GENERATOR_SEEDS`, which the benchmark
+keeps for its unseen layouts, and :data:`~cildrive.sim.generator.VALIDATION_GENERATOR_SEEDS`
+(the validation suite's): collecting there is refused.
 """
 
 from __future__ import annotations
@@ -46,6 +52,12 @@ from cildrive.rollout.harness import Driver, evaluation_sim_config, run_episodes
 from cildrive.rollout.settings import CollectionConfig
 from cildrive.sim.camera import CameraConfig
 from cildrive.sim.config import SimConfig
+from cildrive.sim.generator import (
+    TEST_GENERATOR_SEEDS,
+    VALIDATION_GENERATOR_SEEDS,
+    is_generated_spec,
+    parse_spec,
+)
 from cildrive.sim.scene import Scene
 from cildrive.sim.scene_io import load_scene
 
@@ -92,6 +104,16 @@ class CollectRequest:
                                 f"{self.expert_share}")
         if self.mode not in ("create", "resume", "force"):
             raise CildriveError(f"collect: mode must be create, resume or force, got {self.mode}")
+        for seeds, use in ((TEST_GENERATOR_SEEDS, "the benchmark's unseen layouts"),
+                           (VALIDATION_GENERATOR_SEEDS, "the validation suite's unseen layouts")):
+            reserved = [s for s in self.scenes
+                        if is_generated_spec(s) and parse_spec(s).seed in seeds]
+            if reserved:
+                raise CildriveError(
+                    f"collect: {reserved[0]}"
+                    f"{f' (and {len(reserved) - 1} more)' if len(reserved) > 1 else ''}: "
+                    f"generator seeds {seeds.start}..{seeds.stop - 1} are reserved for {use};"
+                    f" collect from other seeds")
 
 
 def _configs(req: CollectRequest) -> dict[str, Any]:
@@ -136,13 +158,12 @@ class _QueueSink:
         self.q.put(episode)
 
 
-def _drive(req: CollectRequest, configs: dict[str, Any], scene_index: int, run_ids: list[int],
-           sink: Any, progress: bool) -> None:
+def _drive(req: CollectRequest, configs: dict[str, Any], scene: Scene, scene_index: int,
+           run_ids: list[int], sink: Any, progress: bool,
+           predictor: Predictor | None) -> None:
     """Drive runs (scene-local ids) of one scene, handing finished episodes to ``sink``."""
-    scene = load_scene(req.scenes[scene_index], need_starts=True)
     offset = scene_index * req.episodes
     rec = RolloutRecorder(sink, scene_index=scene_index, run_ids=[offset + r for r in run_ids])
-    predictor = _load_learner(req)
     name = "expert" if predictor is None else "dagger"
 
     def make(s: Scene, sim: SimConfig) -> Driver:
@@ -184,12 +205,14 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _worker(req: CollectRequest, configs: dict[str, Any], jobs: list[tuple[int, list[int]]],
-            q: Any, parent_pid: int) -> None:
+def _worker(req: CollectRequest, configs: dict[str, Any],
+            jobs: list[tuple[int, list[int], Scene]], q: Any, parent_pid: int) -> None:
     _die_with_parent(parent_pid)
     try:
-        for scene_index, run_ids in jobs:
-            _drive(req, configs, scene_index, run_ids, _QueueSink(q), progress=False)
+        predictor = _load_learner(req)
+        for scene_index, run_ids, scene in jobs:
+            _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q), progress=False,
+                   predictor=predictor)
         q.put(None)
     except BaseException as exc:  # report, so the parent never waits forever
         q.put(("error", f"{type(exc).__name__}: {exc}"))
@@ -198,7 +221,10 @@ def _worker(req: CollectRequest, configs: dict[str, Any], jobs: list[tuple[int, 
 
 def collect(req: CollectRequest) -> dict[str, Any]:
     """Record the dataset; returns a summary (path, episodes written, frames)."""
-    scenes = [load_scene(s, need_starts=True) for s in req.scenes]  # fail before writing
+    scenes = [load_scene(s, need_starts=True)  # fail before writing
+              for s in tqdm(req.scenes, desc="scenes", unit="scene", leave=False,
+                            disable=not (req.progress and len(req.scenes) > 4
+                                         and sys.stderr.isatty()))]
     _load_learner(req)  # and on a bad checkpoint, before the file is touched
     configs = _configs(req)
     out = Path(req.out)
@@ -212,27 +238,55 @@ def collect(req: CollectRequest) -> dict[str, Any]:
         if done:
             print(f"resuming {out}: {len(done)} episodes there, {total} to go", file=sys.stderr)
         if req.workers == 1 or total <= 1:
-            for j, run_ids in todo.items():
-                if run_ids:
-                    _drive(req, configs, j, run_ids, writer, req.progress)
+            _collect_serial(req, configs, scenes, todo, writer, total)
         else:
-            _collect_parallel(req, configs, todo, writer, total)
+            _collect_parallel(req, configs, scenes, todo, writer, total)
     with Dataset(out) as ds:
         return {"path": str(out), "episodes": int(ds.num_episodes), "frames": int(ds.num_frames),
                 "written_now": total}
 
 
-def _collect_parallel(req: CollectRequest, configs: dict[str, Any],
+class _Counted:
+    """The writer, with a progress bar advanced per episode written."""
+
+    def __init__(self, writer: Any, bar: Any):
+        self.writer, self.bar = writer, bar
+
+    def write_episode(self, episode: Any) -> None:
+        self.writer.write_episode(episode)
+        self.bar.update(1)
+
+
+def _collect_serial(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
+                    todo: dict[int, list[int]], writer: Any, total: int) -> None:
+    predictor = _load_learner(req)
+    several = sum(1 for runs in todo.values() if runs) > 1
+    with tqdm(total=total, desc="collect", unit="episode",
+              disable=not (several and req.progress and sys.stderr.isatty())) as bar:
+        sink = _Counted(writer, bar) if several else writer
+        for j, run_ids in todo.items():
+            if run_ids:
+                bar.set_postfix_str(scenes[j].name, refresh=False)
+                _drive(req, configs, scenes[j], j, run_ids, sink,
+                       req.progress and not several, predictor)
+
+
+def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
                       todo: dict[int, list[int]], writer: Any, total: int) -> None:
     workers = min(req.workers, total)
-    jobs: list[list[tuple[int, list[int]]]] = [[] for _ in range(workers)]
+    jobs: list[list[tuple[int, list[int], Scene]]] = [[] for _ in range(workers)]
     order = [(j, r) for j, runs in todo.items() for r in runs]
-    for k, (j, r) in enumerate(order):  # deal runs out in turn, so every worker gets a share
-        w = jobs[k % workers]
-        if w and w[-1][0] == j:
-            w[-1][1].append(r)
-        else:
-            w.append((j, [r]))
+    busy = [j for j, runs in todo.items() if runs]
+    if len(busy) >= 2 * workers:  # many scenes: whole scenes in turn (one renderer each)
+        for k, j in enumerate(busy):
+            jobs[k % workers].append((j, list(todo[j]), scenes[j]))
+    else:  # few scenes: runs in turn, so every worker gets a share
+        for k, (j, r) in enumerate(order):
+            w = jobs[k % workers]
+            if w and w[-1][0] == j:
+                w[-1][1].append(r)
+            else:
+                w.append((j, [r], scenes[j]))
     ctx = mp.get_context("spawn")  # a fresh interpreter each: its own OpenGL context
     q = ctx.Queue(maxsize=4 * workers)
     procs = [ctx.Process(target=_worker, args=(req, configs, jobs[k], q, os.getpid()),

@@ -21,7 +21,6 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,6 +28,7 @@ import numpy as np
 from cildrive.core.errors import CheckpointError, CildriveError
 from cildrive.expert.driver import ExpertConfig, ExpertDriver
 from cildrive.navigation.planner import Plan
+from cildrive.policy.checkpoint import resolve_checkpoint
 from cildrive.policy.predictor import Predictor, load_predictor
 from cildrive.policy.runtime import PolicyDriver, RuntimeConfig
 from cildrive.rollout.harness import Driver
@@ -139,7 +139,7 @@ def load_policy(checkpoint: str | os.PathLike[str], *, device: str = "cpu",
 
     ``decode`` ("argmax" or "expectation") overrides the checkpoint's ``model.decode``.
     """
-    path = Path(checkpoint)
+    path = resolve_checkpoint(checkpoint)
     if not path.is_file():
         reason = "is a folder, not a checkpoint file" if path.is_dir() else "no such file"
         raise CheckpointError(reason, file=str(path))

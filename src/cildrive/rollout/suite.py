@@ -26,7 +26,7 @@ from cildrive.rollout.settings import EVALUATION_SEEDS
 from cildrive.sim.builtin import builtin_scene
 from cildrive.sim.camera import AppearanceStyle
 from cildrive.sim.config import StartMode
-from cildrive.sim.generator import TEST_GENERATOR_SEEDS, generate_scene
+from cildrive.sim.generator import TEST_GENERATOR_SEEDS, VALIDATION_GENERATOR_SEEDS, generate_scene
 from cildrive.sim.scene import GroundMaterial, Scene
 from cildrive.sim.variants import add_obstacles, redress
 
@@ -183,7 +183,56 @@ CILDRIVE_V1 = Suite(
     ),
 )
 
-SUITES: dict[str, Suite] = {CILDRIVE_V1.name: CILDRIVE_V1}
+# The validation twin of cildrive-v1: the same kinds of splits on other scenes and seeds
+# (generated layouts from VALIDATION_GENERATOR_SEEDS, other dressings, other obstacle
+# seeds, run seeds half a million above the test suite's), fewer runs. Recipes and
+# settings are chosen on it, so that cildrive-v1's numbers are not tuned on the test set.
+VAL_SEED_OFFSET = 500_000
+_VAL_DRESSINGS = (
+    ("narrow_track", _G.GRAVEL, _G.ASPHALT), ("narrow_track", _G.CONCRETE, _G.GRASS),
+    ("narrow_track", _G.ASPHALT, _G.GRAVEL),
+    ("parking_lot", _G.DIRT, _G.GRASS), ("parking_lot", _G.CONCRETE, _G.GRAVEL),
+    ("parking_lot", _G.ASPHALT, _G.CONCRETE),
+)
+_VAL_DENSE_SEEDS = (3,)
+CILDRIVE_V1_VAL = Suite(
+    name="cildrive-v1-val", version=1,
+    description="Validation twin of cildrive-v1 (other generated layouts, dressings, "
+                "obstacle and run seeds) for choosing recipes and settings; about 60 runs "
+                "per split.",
+    splits=(
+        Split(name="trained", description="the two built-in scenes, other run seeds",
+              scenes=tuple(SceneRecipe(name=b, kind="builtin", base=b) for b in _BUILTINS),
+              runs_per_scene=30, seed=_split_seed(0) + VAL_SEED_OFFSET),
+        Split(name="unseen-layout",
+              description="6 generated parking lots and 6 generated narrow tracks from the "
+                          "generator seeds reserved for validation",
+              scenes=tuple(
+                  SceneRecipe(name=f"{kind}_seed{seed}", kind="generated", base=kind,
+                              seed=seed)
+                  for kind, seeds in (("parking_lot", VALIDATION_GENERATOR_SEEDS[0:6]),
+                                      ("narrow_track", VALIDATION_GENERATOR_SEEDS[6:12]))
+                  for seed in seeds),
+              runs_per_scene=5, seed=_split_seed(1) + VAL_SEED_OFFSET),
+        Split(name="unseen-appearance",
+              description="the built-in layouts in three other dressings each, under random "
+                          "day or dusk light per run",
+              scenes=tuple(SceneRecipe(name=f"{b}_{road}_on_{off}", kind="redressed", base=b,
+                                       road=road, offroad=off)
+                           for b, road, off in _VAL_DRESSINGS),
+              runs_per_scene=10, seed=_split_seed(2) + VAL_SEED_OFFSET,
+              sim_overrides=(("randomize_appearance", True),
+                             ("appearance_style", AppearanceStyle.DAY_OR_DUSK))),
+        Split(name="dense",
+              description="the built-in layouts with more obstacles (another seed)",
+              scenes=tuple(SceneRecipe(name=f"{b}_dense{seed}", kind="dense", base=b,
+                                       seed=seed, per_100m=per)
+                           for b, per in _DENSE for seed in _VAL_DENSE_SEEDS),
+              runs_per_scene=30, seed=_split_seed(3) + VAL_SEED_OFFSET),
+    ),
+)
+
+SUITES: dict[str, Suite] = {CILDRIVE_V1.name: CILDRIVE_V1, CILDRIVE_V1_VAL.name: CILDRIVE_V1_VAL}
 
 
 def get_suite(name: str) -> Suite:

@@ -4,12 +4,20 @@
 :func:`random_lot_layout`) and builds it with the layout builders of
 :mod:`cildrive.sim.layout` and :mod:`cildrive.sim.lot_layout`; the same seed gives the
 same scene.
+
+**Scene specs.** Wherever a scene is named (``--scene``, ``collect``'s scene list), the
+text ``generated:KIND:SEED`` names the scene :func:`generate_scene` draws, and
+``generated:KIND:SEED:any-materials`` that scene redressed in a pair of materials drawn
+from the same seed (:func:`cildrive.sim.variants.remix_materials`). :func:`expand_range`
+turns ``KIND:A-B`` (``collect --generated``) into the specs of seeds A to B.
 """
 
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, TypeVar
 
 import numpy as np
@@ -24,6 +32,7 @@ from cildrive.sim.lot_layout import (
     build_lot,
 )
 from cildrive.sim.scene import GroundMaterial, ObstacleKind, Scene
+from cildrive.sim.variants import remix_materials
 
 log = logging.getLogger(__name__)
 
@@ -33,6 +42,10 @@ LOT_WIDTH_RANGE_M = (2.7, 10.0)
 # Generator seeds reserved for testing: the benchmark's unseen layouts
 # (cildrive.rollout.suite) come from here; no recipe, demo or example trains on it.
 TEST_GENERATOR_SEEDS = range(1_000_000, 1_001_000)
+# ... and seeds reserved for validation (choosing recipes and settings): the validation
+# suite's unseen layouts (cildrive-v1-val) come from here; nothing trains on it either.
+VALIDATION_GENERATOR_SEEDS = range(900_000, 901_000)
+RESERVED_GENERATOR_SEEDS = (VALIDATION_GENERATOR_SEEDS, TEST_GENERATOR_SEEDS)
 _T = TypeVar("_T")
 
 
@@ -198,3 +211,67 @@ def generate_scene(kind: str, seed: int, **options: Any) -> Scene:
             problem = exc
             log.debug("seed %d: layout rejected: %s", seed, exc)
     raise SceneError(f"no valid {kind} found for seed {seed}: {problem}")
+
+
+# ------------------------------------------------------------------------------ specs
+GENERATED_PREFIX = "generated:"
+ANY_MATERIALS = "any-materials"
+MAX_RANGE_SCENES = 100_000  # one --generated range at most
+_RANGE = re.compile(r"^(?P<kind>[a-z_]+):(?P<a>\d+)(?:-(?P<b>\d+))?$")
+
+
+@dataclass(frozen=True)
+class GeneratedSpec:
+    """A generated scene by name: ``generated:KIND:SEED[:any-materials]``."""
+
+    kind: str
+    seed: int
+    any_materials: bool = False
+
+    @property
+    def text(self) -> str:
+        tail = f":{ANY_MATERIALS}" if self.any_materials else ""
+        return f"{GENERATED_PREFIX}{self.kind}:{self.seed}{tail}"
+
+    def build(self) -> Scene:
+        scene = generate_scene(self.kind, self.seed)
+        return remix_materials(scene, self.seed) if self.any_materials else scene
+
+
+def is_generated_spec(text: str) -> bool:
+    return text.startswith(GENERATED_PREFIX)
+
+
+def parse_spec(text: str) -> GeneratedSpec:
+    """The spec ``generated:KIND:SEED[:any-materials]``; SceneError naming it if malformed."""
+    parts = text[len(GENERATED_PREFIX):].split(":") if is_generated_spec(text) else []
+    usage = f"expected generated:KIND:SEED or generated:KIND:SEED:{ANY_MATERIALS}"
+    if len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] != ANY_MATERIALS):
+        raise SceneError(f"not a generated-scene spec ({usage})", file=text)
+    kind, seed_text = parts[0], parts[1]
+    if kind not in KINDS:
+        raise SceneError(f"unknown scene kind {kind!r}; the kinds are: {', '.join(KINDS)}",
+                         file=text)
+    if not seed_text.isdigit():
+        raise SceneError(f"the seed must be a non-negative integer, got {seed_text!r} "
+                         f"({usage})", file=text)
+    return GeneratedSpec(kind, int(seed_text), len(parts) == 3)
+
+
+def expand_range(text: str, *, any_materials: bool = False) -> list[GeneratedSpec]:
+    """``KIND:A-B`` (seeds A to B, both included) or ``KIND:A`` as specs, in seed order."""
+    m = _RANGE.match(text)
+    if m is None:
+        raise SceneError(f"--generated: expected KIND:A-B (for example parking_lot:0-199) "
+                         f"or KIND:SEED, got {text!r}")
+    kind = m["kind"]
+    if kind not in KINDS:
+        raise SceneError(f"--generated {text}: unknown scene kind {kind!r}; the kinds are: "
+                         f"{', '.join(KINDS)}")
+    a = int(m["a"])
+    b = int(m["b"]) if m["b"] is not None else a
+    if b < a:
+        raise SceneError(f"--generated {text}: the range ends before it starts")
+    if b - a + 1 > MAX_RANGE_SCENES:
+        raise SceneError(f"--generated {text}: at most {MAX_RANGE_SCENES} scenes per range")
+    return [GeneratedSpec(kind, seed, any_materials) for seed in range(a, b + 1)]

@@ -39,6 +39,7 @@ from cildrive.core.errors import SceneError
 from cildrive.core.io import write_text_atomic
 from cildrive.core.yaml_io import EXCERPT_CHARS, YamlError, excerpt, parse_yaml, read_yaml
 from cildrive.sim.builtin import BUILTIN_SCENES
+from cildrive.sim.generator import is_generated_spec, parse_spec
 from cildrive.sim.scene import (
     DEFAULT_COLOUR,
     DEFAULT_HEIGHT_M,
@@ -106,7 +107,9 @@ def _validator() -> Any:
 
 # ------------------------------------------------------------------------------ loading
 def load_scene(source: str | os.PathLike[str], *, need_starts: bool = False) -> Scene:
-    """A scene from a built-in name (``narrow_track``, ``parking_lot``) or a YAML file path.
+    """A scene from a built-in name (``narrow_track``, ``parking_lot``), a generated-scene
+    spec (``generated:KIND:SEED[:any-materials]``, :mod:`cildrive.sim.generator`) or a
+    YAML file path.
 
     With ``need_starts`` (for a command that drives in it), a scene without start poses
     is refused too.
@@ -114,6 +117,8 @@ def load_scene(source: str | os.PathLike[str], *, need_starts: bool = False) -> 
     text = os.fspath(source)
     if text in BUILTIN_SCENES:
         scene = BUILTIN_SCENES[text]()
+    elif is_generated_spec(text) and not Path(text).exists():
+        scene = parse_spec(text).build()
     else:
         path = Path(text)
         if not path.exists():

@@ -5,6 +5,8 @@ The benchmark suite (:mod:`cildrive.rollout.suite`) builds its ``unseen-appearan
 deterministic (the same scene and seed give the same scene, byte for byte as YAML).
 
 * :func:`redress` changes the road and off-road materials (and the name);
+* :func:`remix_materials` redresses a scene in a seeded random pair of distinct materials
+  (any of the five on any other), the training side of ``unseen-appearance``;
 * :func:`add_obstacles` adds cones, parked cars and pillars standing partly into the roads
   from their edges, placed by a seeded generator so that every one leaves a gap of at least
   ``min_gap_m`` [m] beside it, none stands in or near an intersection zone nor near a
@@ -54,6 +56,19 @@ def redress(scene: Scene, *, road: GroundMaterial, offroad: GroundMaterial,
     return dataclasses.replace(
         scene, name=name, roads=roads, ground=ground,
         description=f"{scene.name} re-dressed: {road} roads on {offroad}.")
+
+
+MATERIAL_PAIRS = tuple((road, off) for road in GroundMaterial for off in GroundMaterial
+                       if road is not off)  # (road, offroad): all 20 ordered pairs
+
+
+def remix_materials(scene: Scene, seed: int, *, name: str | None = None) -> Scene:
+    """``scene`` redressed in a pair of distinct materials drawn from ``seed`` (the same
+    seed gives the same pair, one of :data:`MATERIAL_PAIRS`); ground patches keep theirs."""
+    rng = np.random.default_rng([int(seed), 0x4D41])  # its own stream, apart from layouts
+    road, off = MATERIAL_PAIRS[int(rng.integers(len(MATERIAL_PAIRS)))]
+    return redress(scene, road=road, offroad=off,
+                   name=name if name is not None else f"{scene.name}_{road}_on_{off}")
 
 
 def _forbidden(scene: Scene) -> shapely.Geometry:

@@ -73,12 +73,14 @@ class DataConfig:
     val_fraction: float = 0.1  # of the episodes (never of frames) held out for validation
     samples_per_epoch: int | None = None  # frames drawn per epoch; None: the training frames
     balance: Balance = Balance.NONE
-    augment: bool = False  # brightness/contrast jitter and small shifts (off in the paper)
+    augment: bool = False  # brightness/contrast jitter per image (off in the paper)
+    colour_jitter: float = 0.0  # with augment: each colour channel's gain in 1 +- this
     max_memory_gb: float = 16.0  # refuse to load more images than this into memory
 
     def __post_init__(self) -> None:
         in_range(self.val_fraction, "data.val_fraction", low=0, high=1, high_open=True)
         positive(self.max_memory_gb, "data.max_memory_gb")
+        in_range(self.colour_jitter, "data.colour_jitter", low=0, high=1)
         _check(self.samples_per_epoch is None or self.samples_per_epoch >= 1,
                "data.samples_per_epoch", "must be >= 1 or null")
 

@@ -115,12 +115,12 @@ class Stepper:
 
 
 def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
-               device: torch.device, augment: torch.Generator | None = None
-               ) -> dict[str, torch.Tensor]:
+               device: torch.device, augment: torch.Generator | None = None,
+               colour_jitter: float = 0.0) -> dict[str, torch.Tensor]:
     t = torch.as_tensor(idx, dtype=torch.int64)
     image = frames.images[t]
     if augment is not None:
-        image = _augment(image, augment)
+        image = _augment(image, augment, colour_jitter)
     return {
         "image": image.to(device, non_blocking=True),
         "branch": torch.as_tensor(frames.purpose[idx], device=device),  # branch = purpose
@@ -130,13 +130,16 @@ def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
     }
 
 
-def _augment(image: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-    """Seeded brightness and contrast jitter per image (no geometric change: the label
-    is tied to where the road is in the image)."""
+def _augment(image: torch.Tensor, gen: torch.Generator, colour: float = 0.0) -> torch.Tensor:
+    """Seeded brightness and contrast jitter per image and, with ``colour`` > 0, a gain
+    per colour channel in ``1 +- colour`` (no geometric change: the label is tied to where
+    the road is in the image)."""
     n = image.shape[0]
     x = image.float()
     gain = 1.0 + (torch.rand(n, 1, 1, 1, generator=gen) - 0.5) * 0.5
     bias = (torch.rand(n, 1, 1, 1, generator=gen) - 0.5) * 40.0
+    if colour > 0:
+        gain = gain * (1.0 + (torch.rand(n, 3, 1, 1, generator=gen) - 0.5) * (2.0 * colour))
     mean = x.mean(dim=(1, 2, 3), keepdim=True)
     return ((x - mean) * gain + mean + bias).round_().clamp_(0, 255).to(torch.uint8)
 
@@ -352,7 +355,8 @@ def _run_epoch(stepper: Stepper, frames: FrameTable, train_idx: np.ndarray,
     bar = tqdm(range(0, len(mine), per_rank), desc=f"epoch {epoch + 1}/{cfg.optim.epochs}",
                unit="batch", disable=not (progress and dist.rank == 0), leave=False)
     for s in bar:
-        batch = make_batch(frames, mine[s:s + per_rank], bins, device, gen)
+        batch = make_batch(frames, mine[s:s + per_rank], bins, device, gen,
+                           cfg.data.colour_jitter)
         loss, logits = stepper.step(batch)
         n = len(batch["label"])
         loss_sum += loss * n

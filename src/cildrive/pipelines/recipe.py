@@ -1,0 +1,291 @@
+"""``cildrive recipe generalist``: a policy trained on many generated places, for any scene.
+
+Stages, each written under ``DIR`` and skipped when a rerun finds it done (so an
+interrupted recipe continues where it stopped; ``DIR/recipe.json`` records the plan and
+which stages are done):
+
+1. **expert data** (``data/expert_generated.h5``, ``data/expert_builtin.h5``): the
+   expert drives ``scenes_per_kind`` generated scenes of each kind (generator seeds
+   ``0 ..``, each redressed in materials drawn from its seed: ``any-materials``) and the
+   two built-in scenes, from starts anywhere on the road graph, through at least two
+   intersections, under random day or dusk light per episode, with steering noise in a
+   share of the episodes;
+2. **train** the ``generalist`` config on it (``train/round0``);
+3. ``dagger_rounds`` times, **DAgger** across scenes (Ross et al. 2011): the current
+   policy drives *new* generated scenes (the next seeds) and the built-ins, the expert
+   labels every frame (``data/dagger<k>_*.h5``; a crash ends only that car's episode),
+   and the policy is fine-tuned on everything so far (``train/round<k>``);
+4. **benchmark** the last round on ``cildrive-v1`` (``benchmark/``), policy rows only;
+5. **export** ``DIR/generalist.pt``: the weights and config without the optimizer, with
+   the plan, the data's seeds and the benchmark rows inside (``recipe`` key).
+
+Seeds: generator seeds of training scenes lie below
+:data:`cildrive.sim.generator.RESERVED_GENERATOR_SEEDS` (collect refuses those), collection
+root seeds in :data:`cildrive.rollout.settings.COLLECTION_SEEDS`; the benchmark's own
+seeds are disjoint from both. ``--quick`` (:data:`QUICK`) runs every stage at toy sizes;
+its numbers mean nothing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from cildrive.core.errors import CildriveError
+from cildrive.core.io import to_jsonable, write_json
+from cildrive.pipelines.benchmark import BenchmarkRequest, run_benchmark
+from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
+from cildrive.rollout.collect import CollectRequest, collect
+from cildrive.rollout.settings import COLLECTION_SEEDS
+from cildrive.sim.camera import AppearanceStyle
+from cildrive.sim.config import StartMode
+from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS, GeneratedSpec
+from cildrive.training.config import load_config
+from cildrive.training.train import train
+
+PLAN_FILE = "recipe.json"
+BUILTIN = ("narrow_track", "parking_lot")
+KINDS = ("parking_lot", "narrow_track")
+# Collection settings of every stage (the benchmark's starts and routes; random light)
+SIM_SETTINGS: dict[str, Any] = {
+    "start_mode": StartMode.ANYWHERE, "min_route_intersections": 2,
+    "randomize_appearance": True, "appearance_style": AppearanceStyle.DAY_OR_DUSK}
+KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance", "epoch",
+             "metrics", "history")  # what the exported checkpoint keeps
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class GeneralistPlan:
+    """The sizes of each stage; :data:`FULL` and :data:`QUICK` are the shipped plans."""
+
+    scenes_per_kind: int = 60  # generated expert scenes of each kind (seeds 0..n-1)
+    episodes_per_scene: int = 4  # expert episodes per generated scene
+    builtin_episodes: int = 24  # expert episodes on each built-in scene
+    route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
+    noise_probability: float = 0.5  # share of expert episodes with steering noise
+    collect_seed: int = 0  # root seed of the expert data; DAgger round k uses seed + k
+    config: str = "generalist"  # the training config
+    overrides: tuple[str, ...] = ()  # --set overrides of it
+    epochs: int | None = None  # None: the config's
+    dagger_rounds: int = 2
+    dagger_scenes_per_kind: int = 30  # new generated scenes of each kind per round
+    dagger_episodes_per_scene: int = 4
+    dagger_builtin_episodes: int = 12  # per built-in scene and round
+    dagger_epochs: int = 2  # fine-tuning epochs per round
+    batch_size: int = 8  # vehicles driven together
+    workers: int = 1  # collection processes
+    benchmark_runs_scale: float = 1.0  # 1: the comparable benchmark; 0: no benchmark
+
+    def __post_init__(self) -> None:
+        counts = (self.scenes_per_kind, self.episodes_per_scene, self.batch_size, self.workers)
+        if min(counts) < 1 or min(self.builtin_episodes, self.dagger_rounds,
+                                  self.dagger_scenes_per_kind, self.dagger_episodes_per_scene,
+                                  self.dagger_builtin_episodes) < 0:
+            raise CildriveError("recipe: scene, episode, batch and worker counts must be "
+                                "at least 1 (DAgger and built-in counts at least 0)")
+        if self.route_length_m <= 0 or not 0 <= self.noise_probability <= 1:
+            raise CildriveError("recipe: the route length must be > 0 and the noise "
+                                "probability in [0, 1]")
+        if self.benchmark_runs_scale < 0:
+            raise CildriveError("recipe: benchmark_runs_scale must be >= 0")
+        last_seed = self.scene_seeds(self.dagger_rounds)[-1]
+        if last_seed >= VALIDATION_GENERATOR_SEEDS.start:
+            raise CildriveError(f"recipe: generator seeds up to {last_seed} would reach the "
+                                f"reserved seeds from {VALIDATION_GENERATOR_SEEDS.start}")
+        if self.collect_seed + self.dagger_rounds not in COLLECTION_SEEDS:
+            raise CildriveError(f"recipe: collection seeds must lie in {COLLECTION_SEEDS}")
+
+    def scene_seeds(self, round_k: int) -> range:
+        """Generator seeds (of each kind) that round ``round_k`` drives (0: the expert's)."""
+        if round_k == 0:
+            return range(0, self.scenes_per_kind)
+        start = self.scenes_per_kind + (round_k - 1) * self.dagger_scenes_per_kind
+        return range(start, start + self.dagger_scenes_per_kind)
+
+
+FULL = GeneralistPlan()
+QUICK = GeneralistPlan(scenes_per_kind=2, episodes_per_scene=1, builtin_episodes=1,
+                       route_length_m=30.0, epochs=1, dagger_rounds=1,
+                       dagger_scenes_per_kind=1, dagger_episodes_per_scene=1,
+                       dagger_builtin_episodes=1, dagger_epochs=1, batch_size=2,
+                       overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0)
+
+
+class _Record:
+    """``DIR/recipe.json``: the plan and the stages done, rewritten after each stage."""
+
+    def __init__(self, out: Path, plan: GeneralistPlan, force: bool):
+        self.path = out / PLAN_FILE
+        plan_dict = to_jsonable(dataclasses.asdict(plan))
+        self.data: dict[str, Any] = {"plan": plan_dict, "stages": {}}
+        if self.path.exists() and not force:
+            import json
+
+            try:
+                old = json.loads(self.path.read_text(encoding="utf-8"))
+                same = old["plan"] == plan_dict
+                stages = dict(old["stages"])
+            except (OSError, ValueError, KeyError, TypeError) as exc:
+                raise CildriveError(f"{self.path}: unreadable ({exc}); pass --force to start "
+                                    f"the recipe over") from None
+            if not same:
+                raise CildriveError(f"{self.path}: {out} holds a recipe run with another "
+                                    f"plan; pass --force to start over, or another --out")
+            self.data["stages"] = stages
+        elif out.exists() and any(out.iterdir()) and not force:
+            raise CildriveError(f"--out: {out} is not empty and holds no recipe run; pass "
+                                f"--force to replace what is there")
+
+    def done(self, stage: str) -> dict[str, Any] | None:
+        value = self.data["stages"].get(stage)
+        return value if isinstance(value, dict) else None
+
+    def finish(self, stage: str, info: dict[str, Any]) -> None:
+        self.data["stages"][stage] = to_jsonable(info)
+        write_json(self.path, self.data, indent=1)
+
+
+def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FULL,
+                   force: bool = False, progress: bool = True,
+                   say: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run (or continue) every stage (see the module docstring); returns recipe.json's
+    contents."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise CildriveError(f"--out: {out} exists and is not a folder")
+    config = load_config(plan.config, plan.overrides)  # fail before any work
+    record = _Record(out, plan, force)
+    if force and out.exists():
+        import shutil
+
+        for name in ("data", "train", "benchmark", PLAN_FILE, "generalist.pt"):
+            target = out / name
+            if target.is_dir():
+                shutil.rmtree(target)
+            elif target.exists():
+                target.unlink()
+    (out / "data").mkdir(parents=True, exist_ok=True)
+    rounds = plan.dagger_rounds
+    total = 2 + 2 * rounds + (1 if plan.benchmark_runs_scale > 0 else 0) + 1
+    step = iter(range(1, total + 1))
+    data: list[Path] = []
+    t_all = time.perf_counter()
+
+    def collect_stage(k: int, learner: Path | None) -> None:
+        name = "expert" if k == 0 else f"dagger{k}"
+        seeds = plan.scene_seeds(k)
+        per_scene = plan.episodes_per_scene if k == 0 else plan.dagger_episodes_per_scene
+        builtin = plan.builtin_episodes if k == 0 else plan.dagger_builtin_episodes
+        files = [(out / "data" / f"{name}_generated.h5",
+                  tuple(GeneratedSpec(kind, s, True).text for kind in KINDS for s in seeds),
+                  per_scene),
+                 (out / "data" / f"{name}_builtin.h5", BUILTIN, builtin)]
+        files = [f for f in files if f[2] > 0]
+        data.extend(f[0] for f in files)
+        who = "the expert drives" if learner is None else "the policy drives, the expert labels"
+        say(f"[{next(step)}/{total}] {name}: {who}: {len(seeds)} generated scenes of each "
+            f"kind (seeds {seeds.start}-{seeds.stop - 1}) x {per_scene} episodes, and "
+            f"{builtin} episodes on each built-in scene")
+        if record.done(f"collect_{name}"):
+            say("      done before; kept")
+            return
+        t = time.perf_counter()
+        frames = 0
+        for path, scenes, episodes in files:
+            summary = collect(CollectRequest(
+                scenes=scenes, episodes=episodes, seed=plan.collect_seed + k, out=str(path),
+                workers=plan.workers, batch_size=plan.batch_size,
+                mode="resume" if path.exists() else "create",
+                noise=learner is None and plan.noise_probability > 0,
+                noise_probability=plan.noise_probability if learner is None else None,
+                route_length_m=plan.route_length_m, progress=progress,
+                sim_overrides=dict(SIM_SETTINGS),
+                checkpoint=str(learner) if learner is not None else None))
+            frames += int(summary["frames"])
+        seconds = time.perf_counter() - t
+        record.finish(f"collect_{name}", {"files": [str(f[0]) for f in files],
+                                          "frames": frames, "seconds": seconds,
+                                          "generator_seeds": [seeds.start, seeds.stop - 1],
+                                          "collect_seed": plan.collect_seed + k})
+        say(f"      {frames} frames in {seconds:.0f} s")
+
+    def train_stage(k: int, init: Path | None) -> Path:
+        run = out / "train" / f"round{k}"
+        epochs = plan.epochs if k == 0 else plan.dagger_epochs
+        say(f"[{next(step)}/{total}] training round {k} on {len(data)} files"
+            f"{' from round ' + str(k - 1) if init is not None else ''}")
+        done = record.done(f"train_round{k}")
+        if done:
+            say("      done before; kept")
+            return Path(done["best"])
+        cfg = config if init is None else load_config(config.to_dict(),
+                                                      [f"train.init_from={init}"])
+        t = time.perf_counter()
+        resume = (run / "last.pt").exists()
+        result = train(data, None if resume else cfg, run, resume=resume, force=not resume,
+                       progress=progress, epochs=epochs, say=lambda s: say(f"      {s}"))
+        record.finish(f"train_round{k}", {"best": str(result.best_checkpoint),
+                                          "seconds": time.perf_counter() - t,
+                                          "last_epoch": result.history[-1]})
+        return result.best_checkpoint
+
+    collect_stage(0, None)
+    best = train_stage(0, None)
+    for k in range(1, rounds + 1):
+        collect_stage(k, best)
+        best = train_stage(k, best)
+
+    bench_rows = None
+    if plan.benchmark_runs_scale > 0:
+        say(f"[{next(step)}/{total}] benchmark cildrive-v1 (policy rows) -> {out / 'benchmark'}")
+        done = record.done("benchmark")
+        if done:
+            say("      done before; kept")
+            bench_rows = done["rows"]
+        else:
+            t = time.perf_counter()
+            report, path = run_benchmark(BenchmarkRequest(
+                out_dir=out / "benchmark", checkpoint=best, runs_scale=plan.benchmark_runs_scale,
+                progress=progress, with_expert=False, batch_size=16))
+            bench_rows = [_row_headline(r) for r in report["rows"]]
+            record.finish("benchmark", {"report": str(path), "rows": bench_rows,
+                                        "comparable": report["comparable"],
+                                        "seconds": time.perf_counter() - t})
+        for r in bench_rows:
+            say(f"      {r['split']}: success {r['success_pct']:.1f} %, crashes "
+                f"{r['crashes_per_100']:.1f}/100, deviations "
+                f"{r['route_deviations_per_100']:.1f}/100")
+
+    say(f"[{next(step)}/{total}] exporting {out / 'generalist.pt'}")
+    final = export_generalist(best, out / "generalist.pt", plan=plan, record=record.data,
+                              benchmark=bench_rows)
+    record.finish("export", {"checkpoint": str(final), "seconds_total_this_call":
+                             time.perf_counter() - t_all})
+    say(f"wrote {final}")
+    return record.data
+
+
+def _row_headline(row: dict[str, Any]) -> dict[str, Any]:
+    keys = ("split", "driver", "runs", "success_pct", "crashes_per_100",
+            "route_deviations_per_100", "timeouts_per_100", "driving_score",
+            "command_accuracy", "route_completion")
+    return {k: row.get(k) for k in keys}
+
+
+def export_generalist(checkpoint: str | os.PathLike[str], path: str | os.PathLike[str], *,
+                      plan: GeneralistPlan, record: dict[str, Any],
+                      benchmark: list[dict[str, Any]] | None) -> Path:
+    """A small checkpoint of ``checkpoint``'s weights and config (no optimizer state), with
+    the recipe (plan, stages, seeds) and the benchmark rows under ``recipe``."""
+    ck = load_checkpoint(checkpoint)
+    small = {k: ck[k] for k in KEEP_KEYS if k in ck}
+    small["recipe"] = to_jsonable({
+        "name": "generalist", "plan": dataclasses.asdict(plan),
+        "stages": record.get("stages", {}), "benchmark": benchmark,
+        "source_checkpoint": str(checkpoint),
+        "command": "cildrive recipe generalist --out DIR"})
+    return save_checkpoint(path, small)

@@ -1,0 +1,73 @@
+"""``cildrive recipe generalist``: every stage at toy sizes through the real CLI, resumed
+after a stage, refused on a folder of another plan, and exported as a small checkpoint
+that ``pretrained:``-style loading and ``drive`` accept."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from cildrive.cli.main import main
+from cildrive.core.errors import CildriveError
+from cildrive.pipelines.recipe import PLAN_FILE, QUICK, GeneralistPlan, run_generalist
+from cildrive.policy.checkpoint import load_checkpoint
+from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS
+
+TOY = dataclasses.replace(QUICK, scenes_per_kind=1, overrides=(
+    "data.val_fraction=0.2", "model.input_height=24", "model.input_width=72",
+    "optim.warmup_steps=0"))
+
+
+def test_plans_keep_off_the_benchmark_seeds() -> None:
+    plan = GeneralistPlan(scenes_per_kind=10, dagger_rounds=3, dagger_scenes_per_kind=5)
+    assert list(plan.scene_seeds(0)) == list(range(10))
+    assert list(plan.scene_seeds(1)) == list(range(10, 15))
+    assert list(plan.scene_seeds(3)) == list(range(20, 25))
+    with pytest.raises(CildriveError, match="reserved seeds from 900000"):
+        GeneralistPlan(scenes_per_kind=VALIDATION_GENERATOR_SEEDS.start)
+
+
+@pytest.mark.slow  # collects on 6 scenes, trains twice (about a minute)
+def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
+                                             capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "g"
+    lines: list[str] = []
+    record = run_generalist(out, plan=TOY, progress=False, say=lines.append)
+    stages = record["stages"]
+    assert set(stages) == {"collect_expert", "train_round0", "collect_dagger1",
+                           "train_round1", "export"}
+    assert stages["collect_expert"]["generator_seeds"] == [0, 0]
+    assert stages["collect_dagger1"]["generator_seeds"] == [1, 1]
+    names = sorted(p.name for p in (out / "data").iterdir())
+    assert names == ["dagger1_builtin.h5", "dagger1_generated.h5", "expert_builtin.h5",
+                     "expert_generated.h5"]
+    ck = load_checkpoint(out / "generalist.pt")
+    assert "optimizer" not in ck and ck["recipe"]["plan"]["scenes_per_kind"] == 1
+    assert ck["recipe"]["stages"]["train_round1"]["best"].endswith("best.pt")
+    small = (out / "generalist.pt").stat().st_size
+    assert small < (out / "train" / "round1" / "best.pt").stat().st_size
+    # the DAgger round was driven by round 0's policy and fine-tuned from it
+    with open(out / "train" / "round1" / "config.yaml", encoding="utf-8") as f:
+        assert "round0" in f.read()
+
+    # a rerun finds every stage done and drives nothing
+    again: list[str] = []
+    run_generalist(out, plan=TOY, progress=False, say=again.append)
+    assert sum("done before; kept" in s for s in again) == 4
+
+    # another plan in the same folder is refused, and nothing is lost
+    other = dataclasses.replace(TOY, episodes_per_scene=2)
+    with pytest.raises(CildriveError, match="another plan"):
+        run_generalist(out, plan=other, progress=False, say=lambda s: None)
+    assert json.loads((out / PLAN_FILE).read_text())["plan"]["episodes_per_scene"] == 1
+
+    # the exported checkpoint drives a generated scene through the CLI
+    video = tmp_path / "run.gif"
+    assert main(["drive", "--checkpoint", str(out / "generalist.pt"), "--scene",
+                 "generated:parking_lot:5", "-o", str(video), "--route-length", "15"]) == 0
+    assert video.stat().st_size > 0
+    assert torch.load(out / "generalist.pt", weights_only=True)["format"] == "cildrive-checkpoint"
