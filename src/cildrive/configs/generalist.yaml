@@ -19,7 +19,7 @@ optim:
   lr: 2.0e-3
   weight_decay: 0.0
   batch_size: 64
-  epochs: 6
+  epochs: 5
   schedule: cosine
   warmup_steps: 100
   grad_clip: 5.0

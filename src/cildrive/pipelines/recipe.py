@@ -62,9 +62,9 @@ KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance",
 class GeneralistPlan:
     """The sizes of each stage; :data:`FULL` and :data:`QUICK` are the shipped plans."""
 
-    scenes_per_kind: int = 60  # generated expert scenes of each kind (seeds 0..n-1)
-    episodes_per_scene: int = 4  # expert episodes per generated scene
-    builtin_episodes: int = 24  # expert episodes on each built-in scene
+    scenes_per_kind: int = 40  # generated expert scenes of each kind (seeds 0..n-1)
+    episodes_per_scene: int = 3  # expert episodes per generated scene
+    builtin_episodes: int = 16  # expert episodes on each built-in scene
     route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
     noise_probability: float = 0.5  # share of expert episodes with steering noise
     collect_seed: int = 0  # root seed of the expert data; DAgger round k uses seed + k
@@ -72,12 +72,13 @@ class GeneralistPlan:
     overrides: tuple[str, ...] = ()  # --set overrides of it
     epochs: int | None = None  # None: the config's
     dagger_rounds: int = 2
-    dagger_scenes_per_kind: int = 30  # new generated scenes of each kind per round
-    dagger_episodes_per_scene: int = 4
-    dagger_builtin_episodes: int = 12  # per built-in scene and round
-    dagger_epochs: int = 2  # fine-tuning epochs per round
+    dagger_scenes_per_kind: int = 20  # new generated scenes of each kind per round
+    dagger_episodes_per_scene: int = 3
+    dagger_builtin_episodes: int = 8  # per built-in scene and round
+    dagger_epochs: int = 1  # fine-tuning epochs per round
+    dagger_samples: int | None = 120_000  # frames drawn per fine-tuning epoch (None: all)
     batch_size: int = 8  # vehicles driven together
-    workers: int = 1  # collection processes
+    workers: int = 2  # collection processes
     benchmark_runs_scale: float = 1.0  # 1: the comparable benchmark; 0: no benchmark
 
     def __post_init__(self) -> None:
@@ -112,6 +113,7 @@ QUICK = GeneralistPlan(scenes_per_kind=2, episodes_per_scene=1, builtin_episodes
                        route_length_m=30.0, epochs=1, dagger_rounds=1,
                        dagger_scenes_per_kind=1, dagger_episodes_per_scene=1,
                        dagger_builtin_episodes=1, dagger_epochs=1, batch_size=2,
+                       workers=1, dagger_samples=None,
                        overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0)
 
 
@@ -222,8 +224,10 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         if done:
             say("      done before; kept")
             return Path(done["best"])
-        cfg = config if init is None else load_config(config.to_dict(),
-                                                      [f"train.init_from={init}"])
+        tune = [f"train.init_from={init}"]
+        if plan.dagger_samples is not None:
+            tune.append(f"data.samples_per_epoch={plan.dagger_samples}")
+        cfg = config if init is None else load_config(config.to_dict(), tune)
         t = time.perf_counter()
         resume = (run / "last.pt").exists()
         result = train(data, None if resume else cfg, run, resume=resume, force=not resume,

@@ -1,0 +1,53 @@
+"""The shipped checkpoint ``pretrained:generalist``: found offline, loadable by every
+command that takes ``--checkpoint``, small, and carrying its recipe and benchmark rows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cildrive.core.errors import CheckpointError
+from cildrive.policy.checkpoint import (
+    PRETRAINED_DIR,
+    load_checkpoint,
+    resolve_checkpoint,
+    shipped_checkpoints,
+)
+from cildrive.rollout.drivers import load_policy
+from cildrive.sim.camera import CameraConfig, Renderer
+from cildrive.sim.scene_io import load_scene
+
+
+def test_the_generalist_is_shipped_small_and_documented_inside() -> None:
+    assert "generalist" in shipped_checkpoints()
+    path = resolve_checkpoint("pretrained:generalist")
+    assert path == PRETRAINED_DIR / "generalist.pt"
+    assert path.stat().st_size < 8 * 2**20  # a few MB
+    ck = load_checkpoint("pretrained:generalist")
+    assert "optimizer" not in ck
+    recipe = ck["recipe"]
+    assert recipe["name"] == "generalist" and recipe["plan"]["scenes_per_kind"] >= 1
+    assert recipe["stages"]["collect_expert"]["generator_seeds"][0] == 0
+    assert ck["data_provenance"] is not None
+
+
+def test_the_generalist_steers_back_towards_the_road() -> None:
+    """From a start of the narrow track turned 0.25 rad off the road's heading to the
+    left, it steers right; turned as much to the right, it steers left."""
+    predictor = load_policy("pretrained:generalist")
+    h, w = (int(v) for v in predictor.camera_hw)
+    scene = load_scene("narrow_track", need_starts=True)
+    pose = scene.starts[0].pose.as_array()
+    poses = np.stack([pose + (0.0, 0.0, 0.25), pose - (0.0, 0.0, 0.25)])
+    with Renderer(scene, CameraConfig(width=w, height=h), max_batch=2) as renderer:
+        images = renderer.render(poses)
+    follow = np.zeros(2, np.int64)  # DrivingPurpose.FOLLOW
+    left_turned, right_turned = predictor.predict(images, follow)
+    assert left_turned < -36.0 and right_turned > 36.0, (left_turned, right_turned)
+
+
+def test_an_unknown_shipped_name_lists_the_shipped_ones() -> None:
+    with pytest.raises(CheckpointError) as err:
+        load_checkpoint("pretrained:nope")
+    assert str(err.value).startswith("pretrained:nope: no shipped checkpoint of that name; "
+                                     "shipped: pretrained:generalist")
