@@ -17,18 +17,18 @@ from cildrive.pipelines.recipe import PLAN_FILE, QUICK, GeneralistPlan, run_gene
 from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS
 
-TOY = dataclasses.replace(QUICK, scenes_per_kind=1, overrides=(
+TOY = dataclasses.replace(QUICK, scenes=2, dagger_scenes=1, lot_share=0.5, overrides=(
     "data.val_fraction=0.2", "model.input_height=24", "model.input_width=72",
     "optim.warmup_steps=0"))
 
 
 def test_plans_keep_off_the_benchmark_seeds() -> None:
-    plan = GeneralistPlan(scenes_per_kind=10, dagger_rounds=3, dagger_scenes_per_kind=5)
-    assert list(plan.scene_seeds(0)) == list(range(10))
-    assert list(plan.scene_seeds(1)) == list(range(10, 15))
-    assert list(plan.scene_seeds(3)) == list(range(20, 25))
+    plan = GeneralistPlan(scenes=30, dagger_rounds=3, dagger_scenes=6)
+    assert plan.round_scenes(0) == {"parking_lot": range(0, 20), "narrow_track": range(0, 10)}
+    assert plan.round_scenes(1) == {"parking_lot": range(20, 24), "narrow_track": range(10, 12)}
+    assert plan.round_scenes(3) == {"parking_lot": range(28, 32), "narrow_track": range(14, 16)}
     with pytest.raises(CildriveError, match="reserved seeds from 900000"):
-        GeneralistPlan(scenes_per_kind=VALIDATION_GENERATOR_SEEDS.start)
+        GeneralistPlan(scenes=VALIDATION_GENERATOR_SEEDS.start * 3 // 2)
 
 
 @pytest.mark.slow  # collects on 6 scenes, trains twice (about a minute)
@@ -40,13 +40,14 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     stages = record["stages"]
     assert set(stages) == {"collect_expert", "train_round0", "collect_dagger1",
                            "train_round1", "export"}
-    assert stages["collect_expert"]["generator_seeds"] == [0, 0]
-    assert stages["collect_dagger1"]["generator_seeds"] == [1, 1]
+    assert stages["collect_expert"]["generator_seeds"] == {"parking_lot": [0, 0],
+                                                           "narrow_track": [0, 0]}
+    assert stages["collect_dagger1"]["generator_seeds"] == {"parking_lot": [1, 1]}
     names = sorted(p.name for p in (out / "data").iterdir())
     assert names == ["dagger1_builtin.h5", "dagger1_generated.h5", "expert_builtin.h5",
                      "expert_generated.h5"]
     ck = load_checkpoint(out / "generalist.pt")
-    assert "optimizer" not in ck and ck["recipe"]["plan"]["scenes_per_kind"] == 1
+    assert "optimizer" not in ck and ck["recipe"]["plan"]["scenes"] == 2
     assert ck["recipe"]["stages"]["train_round1"]["best"].endswith("best.pt")
     small = (out / "generalist.pt").stat().st_size
     assert small < (out / "train" / "round1" / "best.pt").stat().st_size

@@ -26,8 +26,8 @@ def test_the_generalist_is_shipped_small_and_documented_inside() -> None:
     ck = load_checkpoint("pretrained:generalist")
     assert "optimizer" not in ck
     recipe = ck["recipe"]
-    assert recipe["name"] == "generalist" and recipe["plan"]["scenes_per_kind"] >= 1
-    assert recipe["stages"]["collect_expert"]["generator_seeds"][0] == 0
+    assert recipe["name"] == "generalist" and recipe["plan"]["scenes"] >= 1
+    assert recipe["stages"]["collect_expert"]["generator_seeds"]["parking_lot"][0] == 0
     assert ck["data_provenance"] is not None
 
 
@@ -38,7 +38,8 @@ def test_the_generalist_steers_back_towards_the_road() -> None:
     h, w = (int(v) for v in predictor.camera_hw)
     scene = load_scene("narrow_track", need_starts=True)
     pose = scene.starts[0].pose.as_array()
-    poses = np.stack([pose + (0.0, 0.0, 0.25), pose - (0.0, 0.0, 0.25)])
+    turn = np.array([0.0, 0.0, 0.25])
+    poses = np.stack([pose + turn, pose - turn])
     with Renderer(scene, CameraConfig(width=w, height=h), max_batch=2) as renderer:
         images = renderer.render(poses)
     follow = np.zeros(2, np.int64)  # DrivingPurpose.FOLLOW

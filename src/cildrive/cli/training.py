@@ -73,8 +73,8 @@ def cmd_recipe_generalist(args: argparse.Namespace) -> int:
 
     plan = QUICK if args.quick else FULL
     changes: dict[str, Any] = {}
-    if args.scenes_per_kind is not None:
-        changes["scenes_per_kind"] = args.scenes_per_kind
+    if args.scenes is not None:
+        changes["scenes"] = args.scenes
     if args.dagger_rounds is not None:
         changes["dagger_rounds"] = args.dagger_rounds
     if args.workers is not None:
@@ -109,8 +109,9 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--out", required=True, metavar="DIR", help="the recipe's folder")
     q.add_argument("--quick", action="store_true",
                    help="every stage at toy sizes (a few minutes; its numbers mean nothing)")
-    q.add_argument("--scenes-per-kind", type=int, default=None, metavar="N",
-                   help="generated expert scenes of each kind (default 60)")
+    q.add_argument("--scenes", type=int, default=None, metavar="N",
+                   help="generated scenes the expert drives, two thirds of them parking "
+                        "lots (default 60)")
     q.add_argument("--dagger-rounds", type=int, default=None, metavar="K",
                    help="DAgger rounds (default 2)")
     q.add_argument("--seed", type=int, default=None, help="the training seed (default 0)")

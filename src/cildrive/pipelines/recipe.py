@@ -5,8 +5,9 @@ interrupted recipe continues where it stopped; ``DIR/recipe.json`` records the p
 which stages are done):
 
 1. **expert data** (``data/expert_generated.h5``, ``data/expert_builtin.h5``): the
-   expert drives ``scenes_per_kind`` generated scenes of each kind (generator seeds
-   ``0 ..``, each redressed in materials drawn from its seed: ``any-materials``) and the
+   expert drives ``scenes`` generated scenes, ``lot_share`` of them parking lots and the
+   rest narrow tracks (generator seeds ``0 ..`` of each kind, each redressed in materials
+   drawn from its seed: ``any-materials``) and the
    two built-in scenes, from starts anywhere on the road graph, through at least two
    intersections, under random day or dusk light per episode, with steering noise in a
    share of the episodes;
@@ -62,7 +63,8 @@ KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance",
 class GeneralistPlan:
     """The sizes of each stage; :data:`FULL` and :data:`QUICK` are the shipped plans."""
 
-    scenes_per_kind: int = 40  # generated expert scenes of each kind (seeds 0..n-1)
+    scenes: int = 60  # generated expert scenes (lots and tracks; seeds 0.. of each kind)
+    lot_share: float = 2 / 3  # of them parking lots (shorter episodes, harder), rest tracks
     episodes_per_scene: int = 3  # expert episodes per generated scene
     builtin_episodes: int = 16  # expert episodes on each built-in scene
     route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
@@ -72,7 +74,7 @@ class GeneralistPlan:
     overrides: tuple[str, ...] = ()  # --set overrides of it
     epochs: int | None = None  # None: the config's
     dagger_rounds: int = 2
-    dagger_scenes_per_kind: int = 20  # new generated scenes of each kind per round
+    dagger_scenes: int = 30  # new generated scenes per round (the same lot share)
     dagger_episodes_per_scene: int = 3
     dagger_builtin_episodes: int = 8  # per built-in scene and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
@@ -82,36 +84,43 @@ class GeneralistPlan:
     benchmark_runs_scale: float = 1.0  # 1: the comparable benchmark; 0: no benchmark
 
     def __post_init__(self) -> None:
-        counts = (self.scenes_per_kind, self.episodes_per_scene, self.batch_size, self.workers)
+        counts = (self.scenes, self.episodes_per_scene, self.batch_size, self.workers)
         if min(counts) < 1 or min(self.builtin_episodes, self.dagger_rounds,
-                                  self.dagger_scenes_per_kind, self.dagger_episodes_per_scene,
+                                  self.dagger_scenes, self.dagger_episodes_per_scene,
                                   self.dagger_builtin_episodes) < 0:
             raise CildriveError("recipe: scene, episode, batch and worker counts must be "
                                 "at least 1 (DAgger and built-in counts at least 0)")
-        if self.route_length_m <= 0 or not 0 <= self.noise_probability <= 1:
-            raise CildriveError("recipe: the route length must be > 0 and the noise "
-                                "probability in [0, 1]")
+        if self.route_length_m <= 0 or not 0 <= self.noise_probability <= 1 \
+                or not 0 <= self.lot_share <= 1:
+            raise CildriveError("recipe: the route length must be > 0, the noise probability "
+                                "and the lot share in [0, 1]")
         if self.benchmark_runs_scale < 0:
             raise CildriveError("recipe: benchmark_runs_scale must be >= 0")
-        last_seed = self.scene_seeds(self.dagger_rounds)[-1]
+        last = self.round_scenes(self.dagger_rounds)
+        last_seed = max((r.stop - 1 for r in last.values() if len(r)), default=0)
         if last_seed >= VALIDATION_GENERATOR_SEEDS.start:
             raise CildriveError(f"recipe: generator seeds up to {last_seed} would reach the "
                                 f"reserved seeds from {VALIDATION_GENERATOR_SEEDS.start}")
         if self.collect_seed + self.dagger_rounds not in COLLECTION_SEEDS:
             raise CildriveError(f"recipe: collection seeds must lie in {COLLECTION_SEEDS}")
 
-    def scene_seeds(self, round_k: int) -> range:
-        """Generator seeds (of each kind) that round ``round_k`` drives (0: the expert's)."""
+    def _split(self, n: int) -> dict[str, int]:
+        lots = round(n * self.lot_share)
+        return {"parking_lot": lots, "narrow_track": n - lots}
+
+    def round_scenes(self, round_k: int) -> dict[str, range]:
+        """Generator seeds of each kind that round ``round_k`` drives (0: the expert's)."""
+        first, later = self._split(self.scenes), self._split(self.dagger_scenes)
         if round_k == 0:
-            return range(0, self.scenes_per_kind)
-        start = self.scenes_per_kind + (round_k - 1) * self.dagger_scenes_per_kind
-        return range(start, start + self.dagger_scenes_per_kind)
+            return {kind: range(0, first[kind]) for kind in KINDS}
+        return {kind: range(first[kind] + (round_k - 1) * later[kind],
+                            first[kind] + round_k * later[kind]) for kind in KINDS}
 
 
 FULL = GeneralistPlan()
-QUICK = GeneralistPlan(scenes_per_kind=2, episodes_per_scene=1, builtin_episodes=1,
+QUICK = GeneralistPlan(scenes=3, episodes_per_scene=1, builtin_episodes=1,
                        route_length_m=30.0, epochs=1, dagger_rounds=1,
-                       dagger_scenes_per_kind=1, dagger_episodes_per_scene=1,
+                       dagger_scenes=2, lot_share=0.5, dagger_episodes_per_scene=1,
                        dagger_builtin_episodes=1, dagger_epochs=1, batch_size=2,
                        workers=1, dagger_samples=None,
                        overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0)
@@ -179,18 +188,18 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
 
     def collect_stage(k: int, learner: Path | None) -> None:
         name = "expert" if k == 0 else f"dagger{k}"
-        seeds = plan.scene_seeds(k)
+        seeds = plan.round_scenes(k)
         per_scene = plan.episodes_per_scene if k == 0 else plan.dagger_episodes_per_scene
         builtin = plan.builtin_episodes if k == 0 else plan.dagger_builtin_episodes
-        files = [(out / "data" / f"{name}_generated.h5",
-                  tuple(GeneratedSpec(kind, s, True).text for kind in KINDS for s in seeds),
-                  per_scene),
+        specs = tuple(GeneratedSpec(kind, s, True).text for kind in KINDS for s in seeds[kind])
+        files = [(out / "data" / f"{name}_generated.h5", specs, per_scene),
                  (out / "data" / f"{name}_builtin.h5", BUILTIN, builtin)]
         files = [f for f in files if f[2] > 0]
         data.extend(f[0] for f in files)
         who = "the expert drives" if learner is None else "the policy drives, the expert labels"
-        say(f"[{next(step)}/{total}] {name}: {who}: {len(seeds)} generated scenes of each "
-            f"kind (seeds {seeds.start}-{seeds.stop - 1}) x {per_scene} episodes, and "
+        said = ", ".join(f"{len(r)} {kind.replace('_', ' ')}s (seeds {r.start}-{r.stop - 1})"
+                         for kind, r in seeds.items() if len(r))
+        say(f"[{next(step)}/{total}] {name}: {who}: {said} x {per_scene} episodes, and "
             f"{builtin} episodes on each built-in scene")
         if record.done(f"collect_{name}"):
             say("      done before; kept")
@@ -211,7 +220,9 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         seconds = time.perf_counter() - t
         record.finish(f"collect_{name}", {"files": [str(f[0]) for f in files],
                                           "frames": frames, "seconds": seconds,
-                                          "generator_seeds": [seeds.start, seeds.stop - 1],
+                                          "generator_seeds": {
+                                              kind: [r.start, r.stop - 1]
+                                              for kind, r in seeds.items() if len(r)},
                                           "collect_seed": plan.collect_seed + k})
         say(f"      {frames} frames in {seconds:.0f} s")
 
