@@ -157,6 +157,9 @@ class _Record:
 
     def finish(self, stage: str, info: dict[str, Any]) -> None:
         self.data["stages"][stage] = to_jsonable(info)
+        self.save()
+
+    def save(self) -> None:
         write_json(self.path, self.data, indent=1)
 
 
@@ -180,6 +183,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
             elif target.exists():
                 target.unlink()
     (out / "data").mkdir(parents=True, exist_ok=True)
+    record.save()  # from here on a rerun of the same plan resumes
     rounds = plan.dagger_rounds
     total = 2 + 2 * rounds + (1 if plan.benchmark_runs_scale > 0 else 0) + 1
     step = iter(range(1, total + 1))
