@@ -5,11 +5,23 @@ Mesa's (``cildrive.sim.camera``; the other order segfaults)."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
 from support import TINY_SET
+
+# Under pytest-xdist (``-n`` in pyproject's addopts) each worker process gets an equal share
+# of the CPUs for torch's intra-op threads (read when torch is first imported, which is
+# after this file), instead of every worker starting one thread per CPU and all of them
+# contending for the same cores. Subprocesses the tests start inherit it. An explicit
+# OMP_NUM_THREADS is left as it is.
+if "PYTEST_XDIST_WORKER_COUNT" in os.environ and "OMP_NUM_THREADS" not in os.environ:
+    _cpus = (len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+             else os.cpu_count() or 1)
+    _workers = int(os.environ["PYTEST_XDIST_WORKER_COUNT"])
+    os.environ["OMP_NUM_THREADS"] = str(max(1, _cpus // _workers))
 
 
 @pytest.fixture(scope="session")

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 from cildrive.data.reader import open_dataset
@@ -19,6 +20,7 @@ SPEED = (*TINY_SET, "model.speed_input=true", "model.speed_head=true",
          "optim.speed_loss_weight=1.0", "model.dropout=0.0")
 
 
+@pytest.mark.slow  # trains, then drives
 def test_speed_head_and_input_train_and_drive(tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     train([tiny_dataset], load_config("cpu", SPEED), out, progress=False,

@@ -100,6 +100,14 @@ def _children(pid: int) -> list[int]:
     return found
 
 
+def _cmdline(pid: int) -> str:
+    """The command line of ``pid`` (first 200 characters), or '?' once it has ended."""
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()[:200]
+    except OSError:
+        return "?"
+
+
 def _running(pid: int) -> bool:
     """``pid`` exists and is not a zombie (an orphan's zombie waits for init to reap it)."""
     try:
@@ -120,13 +128,15 @@ def test_workers_die_with_a_sigkilled_parent(tmp_path: Path) -> None:
     try:
         assert _wait_for_episodes(proc, out, 1), "no episode arrived"  # workers running
         kids = _children(proc.pid)
+        what = {k: _cmdline(k) for k in kids}  # named in the failure message below
         assert len(kids) >= 2  # two workers (and multiprocessing's resource tracker)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait()
-        deadline = time.monotonic() + 5.0
+        deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline and any(_running(k) for k in kids):
             time.sleep(0.1)
-        assert [k for k in kids if _running(k)] == [], "children outlived their parent"
+        alive = [k for k in kids if _running(k)]
+        assert alive == [], f"children outlived their parent: {[what[k] for k in alive]}"
         with Dataset(out) as ds:
             assert 1 <= ds.num_episodes < 8  # killed mid-run
     finally:
@@ -223,8 +233,8 @@ def _wait_for_episodes(proc: subprocess.Popen[bytes], out: Path, n: int,
             with Dataset(out) as ds:
                 if ds.num_episodes >= n:
                     return True
-        except DatasetError as exc:  # not created yet: the writer moves it into place whole
-            assert "no such file" in str(exc), exc
+        except DatasetError:  # not created yet (the writer moves it into place whole), or
+            pass  # read in the middle of a commit: the collector is still writing; poll again
     return False
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from cildrive.data.reader import open_dataset
 from cildrive.rollout.collect import CollectRequest, collect
@@ -22,6 +23,7 @@ def _dagger(tmp_path: Path, run: Path, share: float, name: str) -> Path:
     return out
 
 
+@pytest.mark.slow  # two DAgger collections, the policy driving
 def test_the_expert_share_decides_who_drives_each_episode(tiny_run: Path,
                                                           tmp_path: Path) -> None:
     expert = _dagger(tmp_path, tiny_run, 1.0, "expert")

@@ -52,6 +52,7 @@ def test_the_memory_limit_refuses_before_loading(tiny_dataset: Path) -> None:
         load_frames([tiny_dataset], (120, 360), max_memory_gb=1e-4, progress=False)
 
 
+@pytest.mark.slow  # two training runs
 def test_init_from_fine_tunes_on_several_data_files(tiny_dataset: Path, tiny_run: Path,
                                                     tmp_path: Path) -> None:
     second = tmp_path / "second.h5"

@@ -49,6 +49,7 @@ def quiet(_line: str) -> None:
     pass
 
 
+@pytest.mark.slow  # many epochs
 def test_a_tiny_model_overfits_a_tiny_dataset(tiny_dataset: Path) -> None:
     cfg = load_config("cpu", [*TINY_SET, "model.dropout=0", "optim.lr=3e-3",
                               "optim.schedule=constant", "data.augment=false"])
@@ -68,6 +69,7 @@ def test_a_tiny_model_overfits_a_tiny_dataset(tiny_dataset: Path) -> None:
     assert after["val_top1"] >= 0.95 and after["val_loss"] < 0.1 and loss < 0.05
 
 
+@pytest.mark.slow  # three training runs
 def test_one_seed_gives_identical_weights_and_another_does_not(tiny_dataset: Path,
                                                                tmp_path: Path) -> None:
     cfg = load_config("cpu", TINY_SET)  # with the cpu config's augmentation and balancing
@@ -80,6 +82,7 @@ def test_one_seed_gives_identical_weights_and_another_does_not(tiny_dataset: Pat
     assert not same_weights(a.out_dir, c.out_dir)
 
 
+@pytest.mark.slow  # three training runs
 def test_one_epoch_then_resume_to_two_equals_two_epochs(tiny_dataset: Path,
                                                         tmp_path: Path) -> None:
     # A constant rate: the cosine schedule spans optim.epochs, which --epochs changes.
@@ -102,6 +105,7 @@ class Interrupted(Exception):
     pass
 
 
+@pytest.mark.slow  # a stopped run, its resume and a reference
 def test_a_run_stopped_after_an_epoch_resumes_as_if_never_stopped(tiny_dataset: Path,
                                                                    tmp_path: Path) -> None:
     cfg = load_config("cpu", [*TINY_SET, "optim.epochs=2"])  # cosine, warm-up, augmented
@@ -181,7 +185,7 @@ def test_bench_train_reports_rates_and_latency() -> None:
     assert r["threads"] >= 1 and r["torch"] == torch.__version__
 
 
-@pytest.mark.parametrize("samples", [None, 96])
+@pytest.mark.parametrize("samples", [pytest.param(None, marks=pytest.mark.slow), 96])
 def test_the_cosine_schedule_reaches_zero_at_the_last_step(tiny_dataset: Path, tmp_path: Path,
                                                            samples: int | None) -> None:
     cfg = load_config("cpu", [*TINY_SET, "optim.epochs=2", "optim.schedule=cosine",

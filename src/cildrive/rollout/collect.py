@@ -26,12 +26,10 @@ keeps for its unseen layouts, and :data:`~cildrive.sim.generator.VALIDATION_GENE
 
 from __future__ import annotations
 
-import ctypes
 import logging
 import multiprocessing as mp
 import os
 import queue as queue_mod
-import signal
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -40,6 +38,7 @@ from typing import Any
 from tqdm import tqdm
 
 from cildrive.core.checks import integer
+from cildrive.core.detached import die_with_parent, payload, run_detached
 from cildrive.core.errors import CildriveError
 from cildrive.data.reader import Dataset
 from cildrive.data.writer import DatasetWriter, RolloutRecorder
@@ -192,22 +191,13 @@ def _load_learner(req: CollectRequest) -> Predictor | None:
     return predictor
 
 
-def _die_with_parent(parent_pid: int) -> None:
-    """Ask Linux to kill this worker when its parent dies (even by SIGKILL), and end at
-    once if it already has: a spawned worker imports for seconds before it gets here,
-    and a parent killed meanwhile would leave it driving for nobody."""
-    try:
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
-    except OSError:  # not Linux: only the check below
-        pass
-    if os.getppid() != parent_pid:  # orphaned before the request took effect
-        os._exit(1)
+_die_with_parent = die_with_parent  # (kept for its tests' name)
 
 
 def _worker(req: CollectRequest, configs: dict[str, Any],
-            jobs: list[tuple[int, list[int], Scene]], q: Any, parent_pid: int) -> None:
-    _die_with_parent(parent_pid)
+            jobs: list[tuple[int, list[int], Scene]], q: Any) -> None:
+    """A worker's work (started by :func:`cildrive.core.detached.run_detached`, which has
+    already tied its life to the parent's)."""
     try:
         predictor = _load_learner(req)
         for scene_index, run_ids, scene in jobs:
@@ -289,7 +279,8 @@ def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list
                 w.append((j, [r], scenes[j]))
     ctx = mp.get_context("spawn")  # a fresh interpreter each: its own OpenGL context
     q = ctx.Queue(maxsize=4 * workers)
-    procs = [ctx.Process(target=_worker, args=(req, configs, jobs[k], q, os.getpid()),
+    procs = [ctx.Process(target=run_detached,
+                         args=(os.getpid(), payload(_worker, req, configs, jobs[k]), q),
                          daemon=True)
              for k in range(workers)]
     for p in procs:
