@@ -30,7 +30,8 @@ pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "cildrive"
 # The package-data globs of pyproject.toml, relative to src/cildrive.
-PACKAGE_DATA = ("configs/*.yaml", "sim/scenes/*.yaml", "sim/*.json", "sim/shaders/*.glsl")
+PACKAGE_DATA = ("configs/*.yaml", "sim/scenes/*.yaml", "sim/*.json", "sim/shaders/*.glsl",
+                "pretrained/*.pt")
 
 
 def _clean_env() -> dict[str, str]:
@@ -118,9 +119,13 @@ def test_installed_package_is_the_wheels(venv: Path, tmp_path: Path) -> None:
         "from cildrive.training.config import SHIPPED_CONFIG_DIR, load_config\n"
         "from cildrive.sim.builtin import BUILTIN_SCENES\n"
         "from cildrive.sim.scene_io import scene_schema\n"
-        "cfg = {n: load_config(n).name for n in ('cpu', 'paper')}\n"
+        "from cildrive.policy.checkpoint import load_checkpoint, resolve_checkpoint\n"
+        "cfg = {n: load_config(n).name for n in ('cpu', 'paper', 'generalist')}\n"
+        "shipped = str(resolve_checkpoint('pretrained:generalist'))\n"
+        "recipe = load_checkpoint('pretrained:generalist')['recipe']['name']\n"
         "print(json.dumps({'file': cildrive.__file__, 'configs': str(SHIPPED_CONFIG_DIR),\n"
         "                  'names': cfg, 'scenes': sorted(BUILTIN_SCENES),\n"
+        "                  'shipped': shipped, 'recipe': recipe,\n"
         "                  'schema': sorted(scene_schema()),\n"
         "                  'shader': resources.files('cildrive.sim').joinpath(\n"
         "                      'shaders', 'header.glsl').read_text()[:40]}))\n"
@@ -134,9 +139,10 @@ def test_installed_package_is_the_wheels(venv: Path, tmp_path: Path) -> None:
     assert not package_file.is_relative_to(ROOT)
     config_dir = Path(got["configs"]).resolve()
     assert config_dir.is_relative_to(site), config_dir
-    for name in ("cpu", "paper"):
+    for name in ("cpu", "paper", "generalist"):
         assert (config_dir / f"{name}.yaml").is_file()
-    assert got["names"] == {"cpu": "cpu", "paper": "paper"}
+    assert got["names"] == {"cpu": "cpu", "paper": "paper", "generalist": "generalist"}
+    assert Path(got["shipped"]).resolve().is_relative_to(site) and got["recipe"] == "generalist"
     assert {"narrow_track", "parking_lot"} <= set(got["scenes"])
     assert got["schema"], "the scene schema read back empty"
     assert got["shader"].strip(), "the shaders read back empty"
