@@ -31,10 +31,13 @@ import multiprocessing as mp
 import os
 import queue as queue_mod
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import torch
 from tqdm import tqdm
 
 from cildrive.core.checks import integer
@@ -179,6 +182,23 @@ def _drive(req: CollectRequest, configs: dict[str, Any], scene: Scene, scene_ind
     rec.close()
 
 
+@contextmanager
+def _one_torch_thread(active: bool) -> Iterator[None]:
+    """The learner's network on one torch thread while the block runs: then a DAgger file
+    is the same bytes whatever ``workers`` is (the thread count can change a convolution's
+    last bits), and W workers on W cores do not each spin up a thread per core, which
+    slows everything several times over. The previous count is restored after."""
+    if not active:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def _load_learner(req: CollectRequest) -> Predictor | None:
     if req.checkpoint is None:
         return None
@@ -200,9 +220,10 @@ def _worker(req: CollectRequest, configs: dict[str, Any],
     already tied its life to the parent's)."""
     try:
         predictor = _load_learner(req)
-        for scene_index, run_ids, scene in jobs:
-            _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q), progress=False,
-                   predictor=predictor)
+        with _one_torch_thread(predictor is not None):
+            for scene_index, run_ids, scene in jobs:
+                _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q),
+                       progress=False, predictor=predictor)
         q.put(None)
     except BaseException as exc:  # report, so the parent never waits forever
         q.put(("error", f"{type(exc).__name__}: {exc}"))
@@ -254,11 +275,12 @@ def _collect_serial(req: CollectRequest, configs: dict[str, Any], scenes: list[S
     with tqdm(total=total, desc="collect", unit="episode",
               disable=not (several and req.progress and sys.stderr.isatty())) as bar:
         sink = _Counted(writer, bar) if several else writer
-        for j, run_ids in todo.items():
-            if run_ids:
-                bar.set_postfix_str(scenes[j].name, refresh=False)
-                _drive(req, configs, scenes[j], j, run_ids, sink,
-                       req.progress and not several, predictor)
+        with _one_torch_thread(predictor is not None):
+            for j, run_ids in todo.items():
+                if run_ids:
+                    bar.set_postfix_str(scenes[j].name, refresh=False)
+                    _drive(req, configs, scenes[j], j, run_ids, sink,
+                           req.progress and not several, predictor)
 
 
 def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
