@@ -40,3 +40,25 @@ def test_the_expert_share_decides_who_drives_each_episode(tiny_run: Path,
                                    ds.frames(e)["steer_label_wheel_deg"], atol=1e-3)
                    for e in range(ds.num_episodes)]
         assert all(differs)  # the one-epoch policy steers unlike the expert it imitates
+
+
+@pytest.mark.slow  # three DAgger collections, two of them with spawned workers
+def test_a_dagger_file_is_the_same_bytes_whatever_the_workers(tiny_run: Path,
+                                                              tmp_path: Path) -> None:
+    """The learner runs on one torch thread in every collecting process (and the caller's
+    thread count is restored after), so workers change no stored byte."""
+    import torch
+
+    from support import assert_same_storage
+
+    scene = dump_scene(junction(), tmp_path / "j.yaml")
+    outs = []
+    before = torch.get_num_threads()
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}.h5"
+        collect(CollectRequest(scenes=(str(scene),), episodes=4, seed=9, out=str(out),
+                               route_length_m=30.0, width=96, height=32, progress=False,
+                               checkpoint=str(tiny_run / "best.pt"), workers=workers))
+        outs.append(out)
+        assert torch.get_num_threads() == before
+    assert_same_storage(*outs)
