@@ -30,7 +30,9 @@ its numbers mean nothing.
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -105,7 +107,7 @@ class GeneralistPlan:
             raise CildriveError(f"recipe: collection seeds must lie in {COLLECTION_SEEDS}")
 
     def _split(self, n: int) -> dict[str, int]:
-        lots = round(n * self.lot_share)
+        lots = int(n * self.lot_share + 0.5)  # half up: one scene of a half share is a lot
         return {"parking_lot": lots, "narrow_track": n - lots}
 
     def round_scenes(self, round_k: int) -> dict[str, range]:
@@ -134,8 +136,6 @@ class _Record:
         plan_dict = to_jsonable(dataclasses.asdict(plan))
         self.data: dict[str, Any] = {"plan": plan_dict, "stages": {}}
         if self.path.exists() and not force:
-            import json
-
             try:
                 old = json.loads(self.path.read_text(encoding="utf-8"))
                 same = old["plan"] == plan_dict
@@ -174,8 +174,6 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
     config = load_config(plan.config, plan.overrides)  # fail before any work
     record = _Record(out, plan, force)
     if force and out.exists():
-        import shutil
-
         for name in ("data", "train", "benchmark", PLAN_FILE, "generalist.pt"):
             target = out / name
             if target.is_dir():
