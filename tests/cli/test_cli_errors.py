@@ -219,7 +219,9 @@ def test_an_os_error_of_reading_does_not_blame_the_output(
 
 # ------------------------------------------------------------------------------ closed stdout
 @pytest.mark.parametrize("args", [["scene", "schema"], ["scene", "list"],
-                                  ["collect", "--print-config"], ["data", "inspect", "DATA"]])
+                                  pytest.param(["collect", "--print-config"],
+                                               marks=pytest.mark.slow),  # imports torch
+                                  ["data", "inspect", "DATA"]])
 def test_closed_stdout_ends_quietly(args: list[str], tiny_dataset: Path) -> None:
     """As ``cildrive ... | head -1`` once head has gone: no message, status 141."""
     args = [str(tiny_dataset) if a == "DATA" else a for a in args]

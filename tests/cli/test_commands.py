@@ -38,6 +38,7 @@ def test_scene_validate_summarises_each_file(tmp_path: Path,
     assert summary["intersections"] == len(scene.intersections)
 
 
+@pytest.mark.slow
 def test_scene_generate_is_one_set_of_bytes_per_seed(tmp_path: Path) -> None:
     a, b, c = tmp_path / "a.yaml", tmp_path / "b.yaml", tmp_path / "c.yaml"
     assert main(["scene", "generate", "--kind", "parking_lot", "--seed", "3", "-o", str(a)]) == 0
@@ -65,6 +66,7 @@ def test_scene_schema_validates_a_scene_file(capsys: pytest.CaptureFixture[str],
     jsonschema.validate(yaml.safe_load(path.read_text()), schema)
 
 
+@pytest.mark.slow
 def test_scene_show_and_camera_write_images(tmp_path: Path) -> None:
     show, cam = tmp_path / "map.png", tmp_path / "cam.png"
     assert main(["scene", "show", "parking_lot", "-o", str(show), "--dpi", "40"]) == 0
@@ -75,6 +77,7 @@ def test_scene_show_and_camera_write_images(tmp_path: Path) -> None:
     assert np.asarray(Image.open(show)).ndim == 3
 
 
+@pytest.mark.slow
 def test_bench_sim_and_collect_report_rates(capsys: pytest.CaptureFixture[str]) -> None:
     sim = _json_out(capsys, ["bench", "sim", "--envs", "2", "--steps", "3", "--repeats", "1",
                              "--width", "64", "--height", "32", "--json"])

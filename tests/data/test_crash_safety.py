@@ -129,6 +129,7 @@ def _assert_same_arrays(a: Path, b: Path) -> None:
     ("frames-partial", 5), ("frames-flushed", 5), ("row-resized", 5), ("row-written", 5),
     ("committed", 6),
 ])
+@pytest.mark.slow
 def test_sigkill_at_each_commit_step_keeps_exactly_the_finished_episodes(
         tmp_path: Path, kill_at: str, committed: int) -> None:
     script, path = _child(tmp_path), tmp_path / "data.h5"

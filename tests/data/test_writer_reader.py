@@ -151,6 +151,7 @@ def test_file_is_documented_hdf5_chunked_and_compressed(tmp_path: Path) -> None:
         assert f"`{name}`" in doc, name
 
 
+@pytest.mark.slow
 def test_several_scenes_each_stored_once(tmp_path: Path) -> None:
     path = tmp_path / "d.h5"
     lot, track = parking_lot(), narrow_track()

@@ -137,6 +137,7 @@ def test_noise_changes_the_applied_steering_but_not_the_label() -> None:
     assert np.abs(applied - label).max() <= ALWAYS.max_steer * FULL_LOCK_WHEEL_DEG + 1e-9
 
 
+@pytest.mark.slow
 def test_with_noise_the_expert_labels_its_corrections() -> None:
     make = lambda sc, cfg: ExpertDriver(sc, cfg.vehicle)  # noqa: E731
     clean, _ = steps_of(make, None)

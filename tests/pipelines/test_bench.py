@@ -170,6 +170,7 @@ def _run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str,
     return code, out, err
 
 
+@pytest.mark.slow
 def test_bench_eval_through_the_cli(tiny_run: Path, capsys: pytest.CaptureFixture[str]
                                     ) -> None:
     ck = str(tiny_run / "best.pt")
@@ -190,6 +191,7 @@ def test_bench_eval_through_the_cli(tiny_run: Path, capsys: pytest.CaptureFixtur
     assert code == 2 and "--frames" in err
 
 
+@pytest.mark.slow
 def test_bench_collect_memory_through_the_cli(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, _ = _run(capsys, ["bench", "collect", "--frames", "60", "--route-length", "15",
                                  "--repeats", "1", "--memory", "--json"])

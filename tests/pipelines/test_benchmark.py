@@ -100,6 +100,7 @@ def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str,
     return code, out, err
 
 
+@pytest.mark.slow
 def test_cli_tiny_expert_benchmark(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "b"
     argv = ["benchmark", "--driver", "expert", "--suite", "cildrive-v1", "--out", str(out),
@@ -169,6 +170,7 @@ def _with_provenance(tiny_run: Path, tmp_path: Path, split_name: str, runs: list
     return out
 
 
+@pytest.mark.slow
 def test_benchmark_names_runs_that_repeat_training_episodes(tiny_run: Path,
                                                             tmp_path: Path) -> None:
     ck = _with_provenance(tiny_run, tmp_path, "trained", [0, 1, 5])

@@ -26,6 +26,7 @@ class Straight:
         return np.zeros(len(images))
 
 
+@pytest.mark.slow
 def test_the_expert_video_is_run_r_of_the_evaluation(tmp_path: Path) -> None:
     from PIL import Image
 
@@ -91,6 +92,7 @@ def test_cli_drive_reports_bad_input_in_one_line(tmp_path: Path, capsys) -> None
     assert not (tmp_path / "run.avi").exists() and not (tmp_path / "run.gif").exists()
 
 
+@pytest.mark.slow
 def test_cli_drive_writes_and_says_so(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "run.gif"
     assert main(["drive", "--driver", "expert", "--scene", "narrow_track", "--route-length",

@@ -41,6 +41,7 @@ def same_frames(a: Path, b: Path) -> bool:
         return bool(np.array_equal(da.episodes["run_id"], db.episodes["run_id"]))
 
 
+@pytest.mark.slow
 def test_collect_records_labelled_frames(tmp_path: Path) -> None:
     out = tmp_path / "a.h5"
     assert collect(out, scenes=("narrow_track", "parking_lot"), episodes=2) == 0
@@ -71,6 +72,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> Path:
     ["--batch-size", "4"],  # a batch of 4, then one of 2
     pytest.param(["--workers", "2"], marks=pytest.mark.slow),  # two processes of 3 runs
 ], ids=["batch1", "batch4", "workers2"])
+@pytest.mark.slow
 def test_batch_size_and_workers_change_no_stored_byte(
         reference: Path, tmp_path: Path, extra: list[str]) -> None:
     """The whole file but the time of creation and the command line (VOLATILE_FILE_KEYS):

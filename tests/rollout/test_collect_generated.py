@@ -22,6 +22,7 @@ def collect(out: Path, *extra: str) -> int:
     return main(["collect", "--out", str(out), *SMALL, *extra])
 
 
+@pytest.mark.slow
 def test_generated_ranges_become_scenes_in_order(tmp_path: Path) -> None:
     out = tmp_path / "g.h5"
     assert collect(out, "--generated", "narrow_track:2-3", "--any-materials",

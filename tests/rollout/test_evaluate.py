@@ -48,6 +48,7 @@ def test_metrics_count_and_average() -> None:
     assert metrics([result(0, "success", clearance=None)])["min_clearance_m"] is None
 
 
+@pytest.mark.slow
 def test_cli_evaluate_writes_a_report_and_refuses_to_overwrite(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
     out = tmp_path / "ev"
     args = ["evaluate", "--driver", "expert", "--scene", "narrow_track", "--runs", "3",

@@ -117,6 +117,7 @@ def test_check_runs_matches_scene_content_seed_and_run(tiny_dataset: Path,
 
 
 # ------------------------------------------------------------------------------ evaluate
+@pytest.mark.slow
 def test_evaluate_at_the_collection_seed_warns_and_strict_refuses(
         tiny_dataset: Path, tiny_run: Path, tmp_path: Path,
         capsys: pytest.CaptureFixture[str]) -> None:
@@ -149,6 +150,7 @@ def test_evaluate_at_the_default_seed_is_clean_and_strict_lets_it_run(
     assert report["leakage"]["checked"] is True and report["leakage"]["repeated_runs"] == []
 
 
+@pytest.mark.slow
 def test_an_old_checkpoint_without_provenance_loads_and_says_unknown(
         tiny_dataset: Path, tiny_run: Path, tmp_path: Path,
         capsys: pytest.CaptureFixture[str]) -> None:

@@ -136,6 +136,7 @@ def expert(scene, cfg):  # type: ignore[no-untyped-def]
     return ExpertDriver(scene, cfg.vehicle)
 
 
+@pytest.mark.slow
 def test_same_seed_same_results_whatever_the_batch_size() -> None:
     sim = SimConfig(render=False, route_length_m=45.0, start_lateral_noise_m=0.3,
                     start_yaw_noise_rad=0.05)
@@ -160,6 +161,7 @@ def test_bad_arguments_and_nothing_to_do() -> None:
         run_episodes(corridor(), Scripted("go"), runs=1, seed=0, batch_size=0)
 
 
+@pytest.mark.slow
 def test_a_subset_of_runs_equals_the_same_runs_of_a_full_evaluation() -> None:
     from cildrive.rollout.harness import evaluation_sim_config
 

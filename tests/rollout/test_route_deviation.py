@@ -172,6 +172,7 @@ def check_expert(results: list[EpisodeResult]) -> None:
         assert row == {"commanded": n, "correct": n, "accuracy": 1.0 if n else None}
 
 
+@pytest.mark.slow
 def test_the_expert_follows_its_route_on_the_track() -> None:
     check_expert(expert_results(narrow_track(), runs=4, noise=False))
 

@@ -68,8 +68,8 @@ RUNS = {"trained": (2, 70), "unseen-layout": (20, 7), "unseen-appearance": (10, 
 
 
 @pytest.mark.parametrize("split", [
-    "trained", pytest.param("unseen-layout", marks=pytest.mark.slow), "unseen-appearance",
-    "dense"])
+    "trained", pytest.param("unseen-layout", marks=pytest.mark.slow),
+    pytest.param("unseen-appearance", marks=pytest.mark.slow), "dense"])
 def test_scenes_are_frozen(split: str) -> None:
     got = {r.name: scene_digest(r.build())[:16] for r in CILDRIVE_V1.split(split).scenes}
     assert got == DIGESTS[split]
@@ -180,8 +180,8 @@ VAL_DIGESTS: dict[str, dict[str, str]] = {
 
 
 @pytest.mark.parametrize("split", [
-    "trained", pytest.param("unseen-layout", marks=pytest.mark.slow), "unseen-appearance",
-    "dense"])
+    "trained", pytest.param("unseen-layout", marks=pytest.mark.slow),
+    pytest.param("unseen-appearance", marks=pytest.mark.slow), "dense"])
 def test_the_validation_suite_is_frozen_too(split: str) -> None:
     got = {r.name: scene_digest(r.build())[:16] for r in CILDRIVE_V1_VAL.split(split).scenes}
     assert got == VAL_DIGESTS[split]

@@ -22,6 +22,7 @@ from cildrive.sim.vector_env import CILDriveVectorEnv
 SMALL = {"camera": {"width": 96, "height": 32}}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ["cildrive/NarrowTrack-v0", "cildrive/ParkingLot-v0"])
 def test_check_env_builtin(env_id: str) -> None:
     env = gym.make(env_id, config=SMALL)
@@ -29,6 +30,7 @@ def test_check_env_builtin(env_id: str) -> None:
     env.close()
 
 
+@pytest.mark.slow
 def test_check_env_generated_scene_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
     path = dump_scene(generate_scene("parking_lot", 3), tmp_path / "lot.yaml")
     env = gym.make("cildrive/Scene-v0", scene=str(path), config=SMALL)
@@ -62,6 +64,7 @@ def rollout(env: CILDriveEnv, seed: int, steps: int) -> tuple[list[np.ndarray], 
     return frames, np.array(poses)
 
 
+@pytest.mark.slow
 def test_same_seed_same_frames_and_states() -> None:
     a = CILDriveEnv("parking_lot", config=SMALL)
     b = CILDriveEnv("parking_lot", config=SMALL)
@@ -123,6 +126,7 @@ def test_off_the_edge_is_a_crash() -> None:
     assert info["crash"]["y"] > 2.5  # it left to the left (positive steering)
 
 
+@pytest.mark.slow
 def test_vector_env_matches_single_envs() -> None:
     n = 3
     venv = CILDriveVectorEnv(num_envs=n, scene="narrow_track", config=SMALL)

@@ -37,6 +37,7 @@ def _materials(scene) -> tuple:
             tuple(sorted({m.colour for m in scene.markings})))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_different_seeds_differ(kind: str) -> None:
     scenes = [generate_scene(kind, s) for s in range(6)]

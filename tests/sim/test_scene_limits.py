@@ -242,6 +242,7 @@ def test_show_and_camera_keep_an_existing_output_without_force(
     assert png.read_bytes().startswith(b"\x89PNG")
 
 
+@pytest.mark.slow
 def test_the_bounds_hold_for_every_shipped_scene() -> None:
     for name, build in BUILTIN_SCENES.items():
         scene_from_dict(scene_to_dict(build()), file=name)

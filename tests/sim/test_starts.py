@@ -267,6 +267,7 @@ def test_evaluation_md_quotes_the_samplers_constants() -> None:
         assert quoted in section, quoted
 
 
+@pytest.mark.slow
 def test_collect_records_the_start_mode_and_drives_from_road_starts(tmp_path: Path) -> None:
     out = tmp_path / "a.h5"
     assert main(["collect", "--scene", "narrow_track", "--episodes", "2", "--seed", "1",
