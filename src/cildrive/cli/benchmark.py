@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from cildrive.cli.common import add_ray_option
 from cildrive.core.errors import CildriveError
 from cildrive.core.io import dumps_json
 
@@ -52,7 +53,7 @@ def cmd_benchmark(args: argparse.Namespace) -> int:
                            splits=splits, runs_scale=args.runs_scale, device=args.device,
                            batch_size=args.batch_size, force=args.force,
                            progress=not args.no_progress, strict=args.strict,
-                           with_expert=not args.no_expert)
+                           with_expert=not args.no_expert, ray=args.ray)
     report, path = run_benchmark(req)
     written = [str(path), str(path.parent / report["files"]["markdown"]),
                *(str(path.parent / r["figure"]) for r in report["rows"])]
@@ -104,4 +105,5 @@ def add_commands(sub: Any) -> None:
                         "them (half the time)")
     q.add_argument("--json", action="store_true", help="print the report as one JSON object")
     q.add_argument("--no-progress", action="store_true", help="no progress bars")
+    add_ray_option(q)
     q.set_defaults(func=cmd_benchmark)

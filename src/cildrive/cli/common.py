@@ -126,3 +126,11 @@ def print_config(config: Any) -> None:
     from cildrive.core.config import to_plain
 
     print(yaml.safe_dump(to_plain(config), sort_keys=False), end="")
+
+
+def add_ray_option(q: argparse.ArgumentParser) -> None:
+    """``--ray``: spread the episodes over a Ray cluster (collect, evaluate, benchmark)."""
+    q.add_argument("--ray", default=None, metavar="auto|local|ADDRESS",
+                   help="spread the episodes over a Ray cluster, with the same results "
+                        "(auto: the cluster `ray start` made; local: a private one of this "
+                        "machine's CPUs; needs pip install 'cildrive[ray]')")

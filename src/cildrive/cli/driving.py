@@ -11,6 +11,7 @@ from typing import Any
 
 from cildrive.cli.common import (
     add_config_options,
+    add_ray_option,
     flag_overrides,
     non_negative_int,
     out_path,
@@ -97,7 +98,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                             batch_size=cfg.batch_size, render=cfg.render, force=args.force,
                             sim_config=cfg.sim, purpose_config=cfg.purpose,
                             expert_config=cfg.expert, progress=not args.no_progress,
-                            strict=args.strict)
+                            strict=args.strict, ray=args.ray)
     files = [path.parent / report["files"][k] for k in ("markdown", "figure")]
     if args.json:
         skip = ("per_run", "config", "scene_definition")
@@ -168,6 +169,7 @@ def add_commands(sub: Any) -> None:
                         "checkpoint was trained on, or its training data is unknown")
     q.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_ray_option(q)
     add_config_options(q, "evaluation (sim, expert, purpose, runtime, runs, seed)")
     q.set_defaults(func=cmd_evaluate)
 

@@ -21,6 +21,7 @@ from cildrive.cli.benchmark import add_commands as add_benchmark_commands
 from cildrive.cli.common import (
     EXIT_USAGE,
     add_config_options,
+    add_ray_option,
     flag_overrides,
     non_negative_int,
     os_error_line,
@@ -276,7 +277,7 @@ def cmd_collect(args: argparse.Namespace) -> int:
         workers=cfg.workers, batch_size=cfg.batch_size,
         mode="resume" if args.resume else ("force" if args.force else "create"),
         checkpoint=args.checkpoint, expert_share=cfg.expert_share,
-        progress=not args.no_progress, settings=cfg,
+        progress=not args.no_progress, settings=cfg, ray=args.ray,
     )
     summary = collect(req)
     print(f"wrote {summary['path']} ({summary['episodes']} episodes, {summary['frames']} "
@@ -439,6 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--resume", action="store_true", help="continue a partial file")
     q.add_argument("--force", action="store_true", help="replace an existing file")
     q.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_ray_option(q)
     add_config_options(q, "collection (sim, expert, purpose, noise, workers)")
     q.set_defaults(func=cmd_collect)
 

@@ -29,6 +29,7 @@ import shutil
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,7 @@ from cildrive.core.io import atomic_path, write_json, write_text_atomic
 from cildrive.core.provenance import code_version
 from cildrive.policy.checkpoint import resolve_checkpoint
 from cildrive.policy.predictor import Predictor
+from cildrive.rollout.cluster import Cluster, connect
 from cildrive.rollout.drivers import load_policy
 from cildrive.rollout.evaluate import run_evaluation
 from cildrive.rollout.leaderboard import PENALTY_STATIC, PENALTY_VEHICLE, leaderboard_metrics
@@ -72,6 +74,7 @@ class BenchmarkRequest:
     progress: bool = True
     strict: bool = False  # refuse runs that repeat a training episode
     with_expert: bool = True  # with a checkpoint: drive the expert's rows too
+    ray: str | None = None  # a Ray cluster's address (cildrive.rollout.cluster.connect)
 
 
 def check_leakage(checkpoint: str | os.PathLike[str], splits: Sequence[Split],
@@ -182,7 +185,8 @@ def _load_scene_result(path: Path, runs: int, seed: int) -> tuple[dict[str, Any]
 
 
 def _run_scene(req: BenchmarkRequest, out: Path, split: Split, index: int, driver: str,
-               predictor: Predictor | None, runs: int) -> tuple[dict[str, Any], list[Track]]:
+               predictor: Predictor | None, runs: int, cluster: Cluster | None = None,
+               ) -> tuple[dict[str, Any], list[Track]]:
     seed = split.scene_seed(index)
     path = out / "results" / driver / split.name / f"{split.scenes[index].name}.json"
     cached = _load_scene_result(path, runs, seed)
@@ -192,7 +196,7 @@ def _run_scene(req: BenchmarkRequest, out: Path, split: Split, index: int, drive
     ev = run_evaluation(str(scene_path), driver="expert" if driver == "expert" else None,
                         predictor=predictor if driver == "policy" else None,
                         device=req.device, runs=runs, seed=seed, batch_size=req.batch_size,
-                        sim_overrides=split.sim_settings(), progress=False)
+                        sim_overrides=split.sim_settings(), progress=False, cluster=cluster)
     report = dict(ev.report, split=split.name, scene_recipe=dataclasses.asdict(
         split.scenes[index]))
     tracks = [Track(outcome=r.outcome, crash=r.crash, trajectory=r.trajectory,
@@ -209,18 +213,26 @@ def _scene_row(report: dict[str, Any]) -> dict[str, Any]:
 
 
 def _run_split(req: BenchmarkRequest, out: Path, split: Split, driver: str,
-               predictor: Predictor | None) -> dict[str, Any]:
+               predictor: Predictor | None, cluster: Cluster | None = None) -> dict[str, Any]:
     runs = split.scaled_runs(req.runs_scale)
     reports: list[dict[str, Any]] = []
     panels = []
     t0 = time.perf_counter()
     with tqdm(total=runs * len(split.scenes), desc=f"{split.name} ({driver})", unit="run",
               disable=not req.progress, file=sys.stderr) as bar:
-        for i in range(len(split.scenes)):
-            report, tracks = _run_scene(req, out, split, i, driver, predictor, runs)
+        def scene(i: int) -> tuple[dict[str, Any], list[Track]]:
+            got = _run_scene(req, out, split, i, driver, predictor, runs, cluster)
+            bar.update(runs)
+            return got
+
+        if cluster is None:
+            done = [scene(i) for i in range(len(split.scenes))]
+        else:  # every scene's tasks in flight at once; each scene's result as without Ray
+            with ThreadPoolExecutor(max_workers=len(split.scenes)) as pool:
+                done = list(pool.map(scene, range(len(split.scenes))))
+        for i, (report, tracks) in enumerate(done):
             reports.append(report)
             panels.append((load_scene(_scene_file(out, split, i)), tracks))
-            bar.update(runs)
     suffix = "" if driver == "policy" or req.checkpoint is None else "_expert"
     figure = Path("figures") / f"{split.name}{suffix}.png"
     save_split_figure(panels, out / figure, title=f"{split.name}: {driver}")
@@ -260,7 +272,9 @@ def run_benchmark(req: BenchmarkRequest) -> tuple[dict[str, Any], Path]:
                if req.checkpoint is not None else None)
     _claim_folder(out, state, req.force)
     t0 = time.perf_counter()
-    rows = [_run_split(req, out, split, d, predictor) for split in splits for d in drivers]
+    cluster = connect(req.ray) if req.ray is not None else None
+    rows = [_run_split(req, out, split, d, predictor, cluster)
+            for split in splits for d in drivers]
     report = {
         "schema": REPORT_SCHEMA,
         "suite": suite.name, "suite_version": suite.version,

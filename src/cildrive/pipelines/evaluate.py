@@ -31,6 +31,7 @@ from cildrive.core.io import write_json, write_text_atomic
 from cildrive.navigation.purpose import PurposeConfig
 from cildrive.policy.predictor import Predictor
 from cildrive.policy.runtime import RuntimeConfig
+from cildrive.rollout.cluster import connect
 from cildrive.rollout.evaluate import (
     FIGURE_NAME,
     MARKDOWN_NAME,
@@ -66,14 +67,16 @@ def evaluate(
     progress: bool = True,
     strict: bool = False,
     warn: Callable[[str], None] | None = None,
+    ray: str | None = None,
     **driver_options: Any,
 ) -> tuple[dict[str, Any], Path]:
     """Run the evaluation and write its reports; returns (report, report.json's path).
 
     The arguments are :func:`cildrive.rollout.evaluate.run_evaluation`'s, plus
     ``out_dir``, ``force`` (replace an existing report), ``strict`` (refuse runs that
-    repeat training episodes, see the module docstring) and ``warn`` (where the leakage
-    line goes; default: stderr).
+    repeat training episodes, see the module docstring), ``warn`` (where the leakage
+    line goes; default: stderr) and ``ray`` (an address for
+    :func:`cildrive.rollout.cluster.connect`: the runs go to that Ray cluster).
     """
     out = Path(out_dir) / REPORT_NAME
     if out.exists() and not force:
@@ -86,11 +89,13 @@ def evaluate(
     leakage.enforce(strict)
     if leakage.message is not None:
         (warn or _stderr)(leakage.message)
+    cluster = connect(ray) if ray is not None else None
     ev = run_evaluation(scene, driver=driver, checkpoint=checkpoint, predictor=predictor,
                         runtime_config=runtime_config, device=device, decode=decode,
                         runs=runs, seed=seed, batch_size=batch_size, render=render,
                         sim_config=sim_config, sim_overrides=sim_overrides,
-                        purpose_config=purpose_config, progress=progress, **driver_options)
+                        purpose_config=purpose_config, progress=progress, cluster=cluster,
+                        **driver_options)
     ev.report["leakage"] = leakage.to_json()
     write_evaluation(ev.report, ev.results, ev.scene, out)
     return ev.report, out

@@ -31,6 +31,7 @@ import multiprocessing as mp
 import os
 import queue as queue_mod
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
@@ -49,6 +50,7 @@ from cildrive.expert.driver import ExpertConfig
 from cildrive.expert.noise import NoiseConfig
 from cildrive.navigation.purpose import PurposeConfig
 from cildrive.policy.predictor import Predictor
+from cildrive.rollout.cluster import connect
 from cildrive.rollout.drivers import load_policy, make_driver
 from cildrive.rollout.harness import Driver, evaluation_sim_config, run_episodes
 from cildrive.rollout.settings import CollectionConfig
@@ -90,6 +92,7 @@ class CollectRequest:
     # purpose and noise sections are used instead of the shorthand fields above
     # (route_length_m, width, height, sim_overrides, noise, noise_probability).
     settings: CollectionConfig | None = None
+    ray: str | None = None  # a Ray cluster's address (cildrive.rollout.cluster.connect)
 
     def __post_init__(self) -> None:
         if not self.scenes:
@@ -248,7 +251,9 @@ def collect(req: CollectRequest) -> dict[str, Any]:
         total = sum(len(v) for v in todo.values())
         if done:
             print(f"resuming {out}: {len(done)} episodes there, {total} to go", file=sys.stderr)
-        if req.workers == 1 or total <= 1:
+        if req.ray is not None:
+            _collect_ray(req, configs, scenes, todo, writer, total)
+        elif req.workers == 1 or total <= 1:
             _collect_serial(req, configs, scenes, todo, writer, total)
         else:
             _collect_parallel(req, configs, scenes, todo, writer, total)
@@ -283,22 +288,85 @@ def _collect_serial(req: CollectRequest, configs: dict[str, Any], scenes: list[S
                            req.progress and not several, predictor)
 
 
-def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
-                      todo: dict[int, list[int]], writer: Any, total: int) -> None:
-    workers = min(req.workers, total)
-    jobs: list[list[tuple[int, list[int], Scene]]] = [[] for _ in range(workers)]
-    order = [(j, r) for j, runs in todo.items() for r in runs]
+Job = tuple[int, list[int], Scene]  # a scene's index, the scene-local run ids, the scene
+
+
+def _shares(scenes: list[Scene], todo: dict[int, list[int]], workers: int) -> list[list[Job]]:
+    """The runs to do, dealt to ``workers`` (at most the number of runs)."""
+    jobs: list[list[Job]] = [[] for _ in range(min(workers, sum(map(len, todo.values()))))]
     busy = [j for j, runs in todo.items() if runs]
-    if len(busy) >= 2 * workers:  # many scenes: whole scenes in turn (one renderer each)
+    if len(busy) >= 2 * len(jobs):  # many scenes: whole scenes in turn (one renderer each)
         for k, j in enumerate(busy):
-            jobs[k % workers].append((j, list(todo[j]), scenes[j]))
+            jobs[k % len(jobs)].append((j, list(todo[j]), scenes[j]))
     else:  # few scenes: runs in turn, so every worker gets a share
-        for k, (j, r) in enumerate(order):
-            w = jobs[k % workers]
+        for k, (j, r) in enumerate((j, r) for j, runs in todo.items() for r in runs):
+            w = jobs[k % len(jobs)]
             if w and w[-1][0] == j:
                 w[-1][1].append(r)
             else:
                 w.append((j, [r], scenes[j]))
+    return jobs
+
+
+def _write_in_order(req: CollectRequest, episodes: Iterator[Any], todo: dict[int, list[int]],
+                    writer: Any, total: int) -> None:
+    """Write ``episodes`` (arriving in any order) in run order, as each next one is in."""
+    wanted = [j * req.episodes + r for j, runs in todo.items() for r in runs]
+    pending: dict[int, Any] = {}
+    next_i = 0
+    with tqdm(total=total, desc="collect", unit="episode",
+              disable=not (req.progress and sys.stderr.isatty())) as bar:
+        for episode in episodes:
+            pending[int(episode.run_id)] = episode
+            while next_i < len(wanted) and wanted[next_i] in pending:
+                writer.write_episode(pending.pop(wanted[next_i]))
+                next_i += 1
+                bar.update(1)
+    if next_i != len(wanted):
+        raise CildriveError(f"collect: {len(wanted) - next_i} episodes never arrived; "
+                            "run again with --resume")
+
+
+def _ray_share(req: CollectRequest, configs: dict[str, Any], jobs: list[Job],
+               predictor: Predictor | None) -> Iterator[Any]:
+    """A Ray task: drive a worker's share and yield each episode as it ends (the driving
+    runs in a thread of the task, so that episodes leave while it goes on)."""
+    q: queue_mod.Queue[Any] = queue_mod.Queue(maxsize=4)
+
+    def work() -> None:
+        try:
+            with _one_torch_thread(True):  # as collection workers do, DAgger or not
+                for scene_index, run_ids, scene in jobs:
+                    _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q),
+                           progress=False, predictor=predictor)
+            q.put(None)
+        except BaseException as exc:  # hand it to the task, which raises it
+            q.put(("error", exc))
+
+    thread = threading.Thread(target=work, name="cildrive-ray-share", daemon=True)
+    thread.start()
+    while (item := q.get()) is not None:
+        if isinstance(item, tuple):
+            raise item[1]
+        yield item
+    thread.join()
+
+
+def _collect_ray(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
+                 todo: dict[int, list[int]], writer: Any, total: int) -> None:
+    assert req.ray is not None
+    cluster = connect(req.ray)
+    predictor = _load_learner(req)  # sent with the tasks: workers need no checkpoint file
+    shares = _shares(scenes, todo, req.workers if req.workers > 1 else cluster.workers)
+    episodes = cluster.stream(_ray_share, [(req, configs, jobs, predictor) for jobs in shares])
+    _write_in_order(req, episodes, todo, writer, total)
+
+
+def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
+                      todo: dict[int, list[int]], writer: Any, total: int) -> None:
+    jobs = _shares(scenes, todo, req.workers)
+    workers = len(jobs)
+    order = [(j, r) for j, runs in todo.items() for r in runs]
     ctx = mp.get_context("spawn")  # a fresh interpreter each: its own OpenGL context
     q = ctx.Queue(maxsize=4 * workers)
     procs = [ctx.Process(target=run_detached,

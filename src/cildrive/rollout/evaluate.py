@@ -33,12 +33,14 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import sys
 import time
 from collections import Counter
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from cildrive.core.errors import CildriveError
 from cildrive.core.io import to_jsonable
@@ -47,6 +49,7 @@ from cildrive.core.provenance import code_version
 from cildrive.navigation.purpose import PurposeConfig
 from cildrive.policy.predictor import Predictor
 from cildrive.policy.runtime import RuntimeConfig
+from cildrive.rollout.cluster import Cluster
 from cildrive.rollout.drivers import (
     DRIVERS,
     load_policy,
@@ -182,6 +185,7 @@ def run_evaluation(
     sim_overrides: dict[str, Any] | None = None,
     purpose_config: PurposeConfig | None = None,
     progress: bool = True,
+    cluster: Cluster | None = None,
     **driver_options: Any,
 ) -> Evaluation:
     """Drive the evaluation's runs and compute its report; writes nothing.
@@ -196,6 +200,8 @@ def run_evaluation(
     expert). ``sim_overrides`` (e.g. ``route_length_m``) go over ``sim_config`` (default:
     :func:`cildrive.rollout.harness.evaluation_sim_config`). ``driver_options`` go to the
     driver's factory (e.g. ``expert_config``; see :mod:`cildrive.rollout.drivers`).
+    With a ``cluster`` (:func:`cildrive.rollout.cluster.connect`, ``--ray``) the runs are
+    shared out over its workers, with the same results.
     :func:`cildrive.pipelines.evaluate.evaluate` also writes the report files.
     """
     name = resolve_driver(driver, checkpoint is not None or predictor is not None)
@@ -227,9 +233,18 @@ def run_evaluation(
 
     purpose_config = purpose_config or PurposeConfig()
     t0 = time.perf_counter()
-    results = run_episodes(scene_obj, make, runs=runs, seed=seed, sim_config=sim_config,
-                           purpose_config=purpose_config, batch_size=batch_size,
-                           progress=progress)
+    if cluster is None:
+        results = run_episodes(scene_obj, make, runs=runs, seed=seed, sim_config=sim_config,
+                               purpose_config=purpose_config, batch_size=batch_size,
+                               progress=progress)
+    else:
+        make(scene_obj, sim_config)  # here only for the report's config.driver
+        with tqdm(total=runs, desc=f"{scene_obj.name} (ray)", unit="run", file=sys.stderr,
+                  disable=not (progress and sys.stderr.isatty())) as bar:
+            results = cluster.run_episodes(
+                scene_obj, name, driver_options, runs=runs, seed=seed, sim_config=sim_config,
+                purpose_config=purpose_config, batch_size=batch_size,
+                on_share_done=bar.update)
     wall_s = time.perf_counter() - t0
     report = {
         "schema": REPORT_SCHEMA,
