@@ -101,13 +101,16 @@ class Cluster:
                                purpose_config, batch_size, share): len(share)
                    for share in split_runs(range(runs), self.workers)}
         results: list[EpisodeResult] = []
-        while pending:
-            done, _ = ray.wait(list(pending), num_returns=1)
-            for ref in done:
-                results.extend(self._get(ref))
-                count = pending.pop(ref)
-                if on_share_done is not None:
-                    on_share_done(count)
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    results.extend(self._get(ref))
+                    count = pending.pop(ref)
+                    if on_share_done is not None:
+                        on_share_done(count)
+        finally:
+            self._cancel(list(pending))  # after a failure: the other shares are not wanted
         return sorted(results, key=lambda r: r.run_id)
 
     def stream(self, fn: Callable[..., Iterator[Any]], jobs: Sequence[tuple[Any, ...]]
@@ -117,15 +120,25 @@ class Cluster:
         ray = self._ray
         task = ray.remote(num_cpus=1, max_retries=0, num_returns="streaming")(fn)
         generators = [task.remote(*job) for job in jobs]
-        while generators:
-            ready, _ = ray.wait(generators, num_returns=1)
-            for gen in ready:
-                try:
-                    ref = next(gen)
-                except StopIteration:
-                    generators.remove(gen)
-                    continue
-                yield self._get(ref)
+        try:
+            while generators:
+                ready, _ = ray.wait(generators, num_returns=1)
+                for gen in ready:
+                    try:
+                        ref = next(gen)
+                    except StopIteration:
+                        generators.remove(gen)
+                        continue
+                    yield self._get(ref)
+        finally:  # a failure here or in a task, or the consumer stopped: end the rest
+            self._cancel(generators)
+
+    def _cancel(self, refs: Sequence[Any]) -> None:
+        for ref in refs:
+            try:
+                self._ray.cancel(ref, force=True)
+            except Exception:  # already finished, or the cluster is gone: nothing to end
+                log.debug("ray: could not cancel a task", exc_info=True)
 
     def _get(self, ref: Any) -> Any:
         try:
