@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from cildrive.cli.main import main
-from cildrive.pipelines.demo import QUICK
+from cildrive.pipelines.demo import FULL, QUICK
 from cildrive.policy.checkpoint import load_checkpoint
 
 SCENES = ("narrow_track", "parking_lot", "generated_parking_lot_7")
@@ -27,7 +27,7 @@ def test_cildrive_demo_quick_writes_its_report_json_and_every_evaluation(
         assert Path(name).exists(), name
         assert name in printed  # every file written is named to the user
     ck = load_checkpoint(record["checkpoint"])
-    assert ck["epoch"] >= 1 and ck["config"]["name"] == "cpu"
+    assert ck["epoch"] >= 1 and ck["config"]["name"] == QUICK.config == FULL.config
     md = (out / "report.md").read_text()
     for scene in SCENES:
         evals = record["evaluations"][scene]

@@ -2,7 +2,10 @@
 
 1. **Collect** expert demonstrations on both built-in scenes (with steering-noise
    injection, so the data shows recoveries) into ``DIR/data/expert.h5``;
-2. **train** the ``cpu`` config on them into ``DIR/train/round0/``;
+2. **train** a policy on them into ``DIR/train/round0/``: the ``generalist`` config (a
+   small ConvNet at 48 x 144, ``docs/generalization.md``) for 3 epochs, which trains
+   about four times as fast as the ``cpu`` config's ResNet on a CPU without bf16 and
+   drove better in the demo's own evaluation (``docs/performance.md``, "The demo");
    then ``dagger_rounds`` times: **DAgger** (Ross et al. 2011): the policy drives, the
    expert labels every frame (``DIR/data/dagger<k>.h5``), and the policy is fine-tuned on
    all data so far (``DIR/train/round<k>/``). The paper trains on expert driving only;
@@ -52,9 +55,9 @@ class DemoPlan:
     route_length_m: float = 150.0  # [m] of each recorded and evaluated route
     noise_probability: float = 0.6  # share of recorded episodes with steering noise
     collect_seed: int = 0
-    config: str = "cpu"  # the training config
+    config: str = "generalist"  # the training config (a small ConvNet: fast to train)
     overrides: tuple[str, ...] = ()  # --set overrides of the training config
-    epochs: int | None = None  # None: the config's
+    epochs: int | None = 3  # None: the config's
     dagger_rounds: int = 1  # rounds of: the policy drives and the expert labels, fine-tune
     dagger_episodes: int = 30  # per built-in scene and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
@@ -63,7 +66,7 @@ class DemoPlan:
     generated_kind: str = "parking_lot"  # the unseen scene
     generated_seed: int = 7
     batch_size: int = 25  # vehicles driven together
-    workers: int = 1  # collection processes
+    workers: int = 2  # collection processes (the file is the same bytes for any number)
 
     def __post_init__(self) -> None:
         if self.episodes_per_scene < 1 or self.eval_runs < 1 or self.batch_size < 1:
@@ -81,7 +84,7 @@ class DemoPlan:
 FULL = DemoPlan()
 QUICK = DemoPlan(episodes_per_scene=3, route_length_m=40.0, epochs=1, eval_runs=3,
                  batch_size=4, overrides=("data.val_fraction=0.2",), dagger_episodes=2,
-                 dagger_epochs=1)
+                 dagger_epochs=1, workers=1)
 
 
 def run_demo(out_dir: str | os.PathLike[str], *, plan: DemoPlan = FULL, force: bool = False,
