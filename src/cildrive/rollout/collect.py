@@ -217,16 +217,22 @@ def _load_learner(req: CollectRequest) -> Predictor | None:
 _die_with_parent = die_with_parent  # (kept for its tests' name)
 
 
+def _drive_jobs(req: CollectRequest, configs: dict[str, Any],
+                jobs: list[tuple[int, list[int], Scene]], q: Any,
+                predictor: Predictor | None) -> None:
+    """A worker's share (a process's or a Ray task's): every episode goes onto ``q``."""
+    with _one_torch_thread(predictor is not None):
+        for scene_index, run_ids, scene in jobs:
+            _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q),
+                   progress=False, predictor=predictor)
+
+
 def _worker(req: CollectRequest, configs: dict[str, Any],
             jobs: list[tuple[int, list[int], Scene]], q: Any) -> None:
     """A worker's work (started by :func:`cildrive.core.detached.run_detached`, which has
     already tied its life to the parent's)."""
     try:
-        predictor = _load_learner(req)
-        with _one_torch_thread(predictor is not None):
-            for scene_index, run_ids, scene in jobs:
-                _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q),
-                       progress=False, predictor=predictor)
+        _drive_jobs(req, configs, jobs, q, _load_learner(req))
         q.put(None)
     except BaseException as exc:  # report, so the parent never waits forever
         q.put(("error", f"{type(exc).__name__}: {exc}"))
@@ -335,10 +341,7 @@ def _ray_share(req: CollectRequest, configs: dict[str, Any], jobs: list[Job],
 
     def work() -> None:
         try:
-            with _one_torch_thread(True):  # as collection workers do, DAgger or not
-                for scene_index, run_ids, scene in jobs:
-                    _drive(req, configs, scene, scene_index, run_ids, _QueueSink(q),
-                           progress=False, predictor=predictor)
+            _drive_jobs(req, configs, jobs, q, predictor)
             q.put(None)
         except BaseException as exc:  # hand it to the task, which raises it
             q.put(("error", exc))
@@ -362,11 +365,28 @@ def _collect_ray(req: CollectRequest, configs: dict[str, Any], scenes: list[Scen
     _write_in_order(req, episodes, todo, writer, total)
 
 
+def _arrivals(q: Any, procs: list[Any]) -> Iterator[Any]:
+    """The episodes the worker processes put on ``q``, until every one has finished."""
+    finished = 0
+    while finished < len(procs):
+        try:
+            item = q.get(timeout=5.0)
+        except queue_mod.Empty:
+            if any(p.exitcode not in (None, 0) for p in procs):
+                raise CildriveError("collect: a worker died; run again with --resume") from None
+            continue
+        if item is None:
+            finished += 1
+        elif isinstance(item, tuple):
+            raise CildriveError(f"collect: a worker failed: {item[1]}")
+        else:
+            yield item
+
+
 def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list[Scene],
                       todo: dict[int, list[int]], writer: Any, total: int) -> None:
     jobs = _shares(scenes, todo, req.workers)
     workers = len(jobs)
-    order = [(j, r) for j, runs in todo.items() for r in runs]
     ctx = mp.get_context("spawn")  # a fresh interpreter each: its own OpenGL context
     q = ctx.Queue(maxsize=4 * workers)
     procs = [ctx.Process(target=run_detached,
@@ -375,33 +395,8 @@ def _collect_parallel(req: CollectRequest, configs: dict[str, Any], scenes: list
              for k in range(workers)]
     for p in procs:
         p.start()
-    wanted = [j * req.episodes + r for j, r in order]
-    pending: dict[int, Any] = {}
-    next_i, finished = 0, 0
     try:
-        with tqdm(total=total, desc="collect", unit="episode",
-                  disable=not (req.progress and sys.stderr.isatty())) as bar:
-            while finished < workers:
-                try:
-                    item = q.get(timeout=5.0)
-                except queue_mod.Empty:
-                    if any(p.exitcode not in (None, 0) for p in procs):
-                        raise CildriveError(
-                            "collect: a worker died; run again with --resume") from None
-                    continue
-                if item is None:
-                    finished += 1
-                    continue
-                if isinstance(item, tuple):
-                    raise CildriveError(f"collect: a worker failed: {item[1]}")
-                pending[int(item.run_id)] = item
-                while next_i < len(wanted) and wanted[next_i] in pending:
-                    writer.write_episode(pending.pop(wanted[next_i]))
-                    next_i += 1
-                    bar.update(1)
-        if next_i != len(wanted):
-            raise CildriveError(f"collect: {len(wanted) - next_i} episodes never arrived; "
-                                "run again with --resume")
+        _write_in_order(req, _arrivals(q, procs), todo, writer, total)
     finally:
         for p in procs:
             if p.is_alive():
