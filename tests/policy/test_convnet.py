@@ -53,3 +53,33 @@ def test_a_branched_policy_on_a_convnet_learns_a_toy_rule() -> None:
     model.eval()
     with torch.no_grad():
         assert torch.equal(model(x, branch)["logits"].argmax(-1), y)
+
+
+@pytest.mark.slow  # a fresh process imports torch
+def test_a_convnet_policy_normalises_as_timm_would_and_needs_no_timm() -> None:
+    """The ConvNets' mean and std are what timm resolves for a model without a data config,
+    and a fresh process builds one, and loads the collection and evaluation code, without
+    importing timm (whose import, with torchvision's, costs seconds per process)."""
+    import subprocess
+    import sys
+
+    import timm.data
+
+    from cildrive.policy.convnet import IMAGENET_MEAN, IMAGENET_STD
+
+    net = build_convnet("cil_cnn_s", 48, 144)
+    data_cfg = timm.data.resolve_data_config({}, model=net)
+    assert (IMAGENET_MEAN, IMAGENET_STD) == (tuple(data_cfg["mean"]), tuple(data_cfg["std"]))
+    policy = BranchedPolicy(ModelConfig(backbone="cil_cnn_s", input_height=48,
+                                        input_width=144))
+    assert torch.equal(policy.mean.flatten(), torch.tensor(data_cfg["mean"]) * 255.0)
+    assert torch.equal(policy.std.flatten(), torch.tensor(data_cfg["std"]) * 255.0)
+    code = ("import sys; import cildrive.rollout.collect, cildrive.rollout.evaluate; "
+            "from cildrive.policy.config import ModelConfig; "
+            "from cildrive.policy.network import BranchedPolicy; "
+            "BranchedPolicy(ModelConfig(backbone='cil_cnn_s', input_height=48, "
+            "input_width=144)); print(sorted(m for m in sys.modules if m.startswith(("
+            "'timm', 'torchvision'))))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]"

@@ -18,6 +18,10 @@ import torch
 from torch import nn
 
 EMBEDDING = 256  # features out of the backbone, into the heads
+# the input normalisation: ImageNet's channel statistics on the 0..1 scale, which timm
+# gives a model without a data config of its own (tests/policy check they stay equal)
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
 # channels of the five convolutions, by name
 WIDTHS: dict[str, tuple[int, int, int, int, int]] = {
     "cil_cnn_s": (16, 24, 32, 48, 48),

@@ -21,12 +21,12 @@ speed into each head; ``speed_head`` predicts the speed from the image features.
 
 from __future__ import annotations
 
+import importlib
 import logging
+from functools import cache
 from pathlib import Path
 from typing import Any, cast
 
-import timm
-import timm.data
 import torch
 from safetensors.torch import load_file
 from torch import nn
@@ -34,7 +34,7 @@ from torch import nn
 from cildrive.core.errors import CheckpointError, ConfigError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.config import Branching, ModelConfig
-from cildrive.policy.convnet import WIDTHS, build_convnet
+from cildrive.policy.convnet import IMAGENET_MEAN, IMAGENET_STD, WIDTHS, build_convnet
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +42,15 @@ log = logging.getLogger(__name__)
 BRANCH_OF_PURPOSE: dict[str, int] = {name: i for i, name in enumerate(PURPOSE_ORDER)}
 NUM_BRANCHES = len(BRANCH_OF_PURPOSE)
 SPEED_SCALE_MPS = 5.0  # speeds are divided by this before entering the network
+
+
+@cache
+def _timm() -> Any:
+    """timm, imported on first use: with torchvision and torch._dynamo it takes about 4 s,
+    which every command that only runs cildrive's own ConvNets (collection, evaluation, the
+    ``cpu`` and ``generalist`` configs) and every worker process would pay for nothing."""
+    importlib.import_module("timm.data")
+    return importlib.import_module("timm")
 
 
 def create_backbone(cfg: ModelConfig) -> nn.Module:
@@ -53,7 +62,7 @@ def create_backbone(cfg: ModelConfig) -> nn.Module:
             _load_backbone_weights(model, Path(cfg.pretrained_path))
         return model
     try:
-        model = timm.create_model(cfg.backbone, pretrained=False, num_classes=0)
+        model = _timm().create_model(cfg.backbone, pretrained=False, num_classes=0)
     except RuntimeError as exc:  # timm's "Unknown model"
         raise ConfigError(f"model.backbone: {exc}") from None
     if cfg.pretrained_path:
@@ -136,9 +145,13 @@ class BranchedPolicy(nn.Module):
         n = 1 if cfg.branching == Branching.NETWORKS else NUM_BRANCHES
         count = NUM_BRANCHES if cfg.branching == Branching.NETWORKS else 1
         self.nets = nn.ModuleList(_Network(cfg, n) for _ in range(count))
-        data_cfg = timm.data.resolve_data_config({}, model=self.networks[0].backbone)
-        mean = torch.tensor(data_cfg["mean"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
-        std = torch.tensor(data_cfg["std"], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
+        if cfg.backbone in WIDTHS:  # cildrive's ConvNets: ImageNet's statistics, as timm's
+            mean_std = IMAGENET_MEAN, IMAGENET_STD  # default for a model without a config
+        else:
+            data_cfg = _timm().data.resolve_data_config({}, model=self.networks[0].backbone)
+            mean_std = data_cfg["mean"], data_cfg["std"]
+        mean = torch.tensor(mean_std[0], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
+        std = torch.tensor(mean_std[1], dtype=torch.float32).view(1, 3, 1, 1) * 255.0
         self.register_buffer("mean", mean, persistent=False)
         self.register_buffer("std", std, persistent=False)
 
