@@ -36,12 +36,17 @@ def _stop_at_training(line: str) -> None:
         raise KeyboardInterrupt
 
 
-@pytest.mark.slow  # collects on 6 scenes, trains twice (about a minute)
+@pytest.mark.slow  # collects on 6 scenes, trains twice (about 50 s)
 def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "g"
+    # a run stopped inside its first stage resumes (recipe.json is written up front)
+    with pytest.raises(KeyboardInterrupt):
+        run_generalist(out, plan=TOY, progress=False, say=_stop_at_training)
+    assert json.loads((out / PLAN_FILE).read_text())["stages"].keys() == {"collect_expert"}
     lines: list[str] = []
     record = run_generalist(out, plan=TOY, progress=False, say=lines.append)
+    assert sum("done before; kept" in s for s in lines) == 1
     stages = record["stages"]
     assert set(stages) == {"collect_expert", "train_round0", "collect_dagger1",
                            "train_round1", "export"}
@@ -59,15 +64,6 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     # the DAgger round was driven by round 0's policy and fine-tuned from it
     with open(out / "train" / "round1" / "config.yaml", encoding="utf-8") as f:
         assert "round0" in f.read()
-
-    # a run stopped inside its first stage resumes (recipe.json is written up front)
-    first = tmp_path / "stopped"
-    with pytest.raises(KeyboardInterrupt):
-        run_generalist(first, plan=TOY, progress=False, say=_stop_at_training)
-    assert json.loads((first / PLAN_FILE).read_text())["stages"].keys() == {"collect_expert"}
-    resumed: list[str] = []
-    run_generalist(first, plan=TOY, progress=False, say=resumed.append)
-    assert sum("done before; kept" in s for s in resumed) == 1
 
     # a rerun finds every stage done and drives nothing
     again: list[str] = []
