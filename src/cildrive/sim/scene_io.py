@@ -26,7 +26,7 @@ import os
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import jsonschema
 import shapely
@@ -102,7 +102,31 @@ def _validator() -> Any:
     base = jsonschema.Draft202012Validator
     cls = jsonschema.validators.extend(
         base, type_checker=base.TYPE_CHECKER.redefine("number", _finite_number))
-    return cls(scene_schema())
+    return cls(_inline_refs(scene_schema()))
+
+
+def _inline_refs(schema: dict[str, Any]) -> dict[str, Any]:
+    """The schema with each local ``{"$ref": "#/$defs/X", ...}`` replaced by X's keywords
+    merged with the others there (where no keyword is in both): the same checks and error
+    paths, without a reference lookup for every coordinate of every polyline (which made
+    validation a third of the time a large scene takes to load)."""
+    defs = schema.get("$defs", {})
+
+    def walk(node: Any) -> Any:
+        if isinstance(node, list):
+            return [walk(v) for v in node]
+        if not isinstance(node, dict):
+            return node
+        out = {k: walk(v) for k, v in node.items()}
+        ref = out.get("$ref")
+        if isinstance(ref, str) and ref.startswith("#/$defs/") and ref[8:] in defs:
+            target = walk(defs[ref[8:]])
+            rest = {k: v for k, v in out.items() if k != "$ref"}
+            if not set(rest) & set(target):
+                return {**target, **rest}
+        return out
+
+    return cast("dict[str, Any]", walk(schema))
 
 
 # ------------------------------------------------------------------------------ loading
