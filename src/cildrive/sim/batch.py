@@ -31,6 +31,7 @@ import numpy as np
 from cildrive.core.checks import all_finite, positive
 from cildrive.core.outcomes import Outcome
 from cildrive.core.purposes import DrivingPurpose
+from cildrive.sim.agents import AgentWorld
 from cildrive.sim.camera import Appearance, Renderer
 from cildrive.sim.collision import CollisionWorld
 from cildrive.sim.config import ActionMode, SimConfig, StartMode
@@ -72,6 +73,7 @@ class DriveBatch:
         self.vehicles = VehicleBatch(n, config.vehicle)
         self.collisions = CollisionWorld(scene)
         self.route_check = RouteCheck(scene, n)
+        self.agents = AgentWorld(scene, n, config.physics_dt_s) if scene.agents else None
         self.renderer = Renderer(scene, config.camera, max_batch=n) if config.render else None
         cam = config.camera
         self.images = np.zeros((n, cam.height, cam.width, 3), dtype=np.uint8)
@@ -141,6 +143,8 @@ class DriveBatch:
                                      min_intersections=cfg.min_route_intersections)
             self.routes[i] = route
             self.vehicles.reset(i, np.array([[x, y, yaw]]), speed_mps=0.0)
+            if self.agents is not None:
+                self.agents.reset(i)
             self.progress_m[i], self.lateral_m[i] = route.project(np.array([x, y]), 0.0, 5.0)
             self.time_s[i] = 0.0
             self.timeout_s[i] = cfg.timeout_for(route.length_m)
@@ -192,9 +196,13 @@ class DriveBatch:
         for _ in range(cfg.substeps):
             if not alive.any():
                 break
-            self.vehicles.step(steer, speed, cfg.physics_dt_s, active=alive)
             idx = np.flatnonzero(alive)
-            hit = self.collisions.check(self.vehicles.footprints()[idx])
+            agents = None
+            if self.agents is not None:  # the triggers see the ego where the step starts
+                self.agents.advance(idx, self.vehicles.poses()[idx, :2])
+                agents = self.agents.footprints(idx)
+            self.vehicles.step(steer, speed, cfg.physics_dt_s, active=alive)
+            hit = self.collisions.check(self.vehicles.footprints()[idx], agents=agents)
             for j in np.flatnonzero(hit.crashed):
                 i = int(idx[j])
                 info = hit.describe(int(j))
@@ -252,7 +260,8 @@ class DriveBatch:
     def render(self) -> np.ndarray:
         """Camera images (N, H, W, 3) uint8 of every vehicle; zeros when rendering is off."""
         if self.renderer is not None:
-            self.renderer.render(self.vehicles.poses(), out=self.images)
+            self.renderer.render(self.vehicles.poses(), out=self.images,
+                                 agent_poses=None if self.agents is None else self.agents.poses)
         return self.images
 
     def info(self, i: int) -> dict[str, Any]:
@@ -260,7 +269,7 @@ class DriveBatch:
         v = self.vehicles
         route = self.routes[i]
         length = route.length_m if route is not None else 0.0
-        return {
+        out = {
             "pose": v.poses()[i].copy(),
             "speed_mps": float(v.speed_mps[i]),
             "steer_wheel_rad": float(v.steer_wheel_rad[i]),
@@ -276,6 +285,9 @@ class DriveBatch:
             "start": self.start_id[i],
             "purpose": int(self.purpose[i]),
         }
+        if self.agents is not None:
+            out["agents"] = self.agents.describe(i)
+        return out
 
     def close(self) -> None:
         if self.renderer is not None:

@@ -10,7 +10,9 @@ ground, one multi-draw-indirect for the obstacles, the camera as base instance),
 What is drawn: a sky gradient; the ground, textured with the top-down image of
 :func:`cildrive.sim.ground.ground_image` (mipmapped; plain off-road colour beyond it, to
 the horizon); obstacles as solids with face normals (:func:`cildrive.sim.meshes.obstacle_mesh`)
-lit by a sun and an ambient light. Per batch slot an :class:`Appearance` sets the light,
+lit by a sun and an ambient light; moving agents (:func:`cildrive.sim.meshes.agent_mesh`)
+the same way, placed per camera from a texture of their poses in that camera's episode.
+Per batch slot an :class:`Appearance` sets the light,
 the sky, the ground's tint and noise and the obstacles' colour jitter.
 
 Frames are deterministic: scene, camera config, pose and appearance give the same bytes on
@@ -46,9 +48,10 @@ from cildrive.core.checks import (
 )
 from cildrive.core.config import check
 from cildrive.core.errors import ConfigError, RendererError
+from cildrive.sim.agents import AgentTrack
 from cildrive.sim.gl_layers import Layers
 from cildrive.sim.ground import encode, ground_image
-from cildrive.sim.meshes import draw_commands, ground_mesh, obstacle_mesh
+from cildrive.sim.meshes import agent_mesh, draw_commands, ground_mesh, obstacle_mesh
 from cildrive.sim.scene import Scene
 
 GL_VERSION = 430  # multi-draw indirect with a base instance
@@ -352,6 +355,10 @@ class Renderer:
             vertex_shader=head + _shader(f"{name}_vs.glsl"),
             fragment_shader="#version 330\n" + _shader(f"{name}_fs.glsl")))
             for name in ("sky", "ground", "obstacle")}
+        if self.scene.agents:
+            progs["agent"] = self._gl(ctx.program(
+                vertex_shader=head + _shader("agent_vs.glsl"),
+                fragment_shader="#version 330\n" + _shader("obstacle_fs.glsl")))
         for prog in progs.values():  # a program's member is typed as any kind of member
             cast(moderngl.UniformBlock, prog["Frame"]).binding = 0
             cast(moderngl.UniformBlock, prog["Looks"]).binding = 1
@@ -406,6 +413,26 @@ class Renderer:
                 index_element_size=4))
             self._indirect = self._gl(ctx.buffer(reserve=20 * 4 * t, dynamic=True))
 
+        self._agent_vao: moderngl.VertexArray | None = None
+        self._agent_rest = np.zeros((0, 3))
+        if self.scene.agents:  # placed per camera from a texture of poses (unit 1)
+            agents = agent_mesh(self.scene.agents)
+            count = len(self.scene.agents)
+            self._agent_rest = np.stack([AgentTrack(a).pose(np.array(np.nan))[0]
+                                         for a in self.scene.agents])
+            self._agent_poses = np.zeros((t, count, 4), np.float32)
+            self._agent_tex = self._gl(ctx.texture((count, t), 4, dtype="f4"))
+            self._agent_tex.filter = (moderngl.NEAREST, moderngl.NEAREST)
+            cast(moderngl.Uniform, progs["agent"]["u_agent_poses"]).value = 1
+            cams = np.arange(t, dtype=np.float32)
+            self._agent_vao = self._gl(ctx.vertex_array(
+                progs["agent"],
+                [(self._gl(ctx.buffer(agents.vertices.tobytes())), "3f 3f 3f 3f 1f",
+                  "a_position", "a_normal", "a_colour", "a_seed", "a_agent"),
+                 (self._gl(ctx.buffer(cams.tobytes())), "1f/i", "a_camera")],
+                index_buffer=self._gl(ctx.buffer(agents.indices.tobytes())),
+                index_element_size=4))
+
     def _target(self, count: int) -> Layers:
         """A layered framebuffer of exactly ``count`` layers (clearing costs what it covers);
         the last few sizes are kept."""
@@ -425,9 +452,12 @@ class Renderer:
         self._looks[index] = appearance.block_rows()
         self._looks_loaded = None
 
-    def render(self, poses: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def render(self, poses: np.ndarray, out: np.ndarray | None = None,
+               agent_poses: np.ndarray | None = None) -> np.ndarray:
         """Images (N, H, W, 3) uint8, row 0 the top, for vehicle rear-axle poses (N, 3)
-        [x m, y m, yaw rad], N <= max_batch. ``out``, if given, is filled and returned."""
+        [x m, y m, yaw rad], N <= max_batch. ``out``, if given, is filled and returned.
+        ``agent_poses`` (N, A, 3): where the scene's A agents are in each vehicle's
+        episode (default: where they stand before they start)."""
         if self.ctx is None:
             raise RendererError("render: this Renderer is closed")
         poses = np.asarray(poses, np.float64)
@@ -442,6 +472,14 @@ class Renderer:
         elif out.shape != shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
             raise RendererError(f"out: expected a C-contiguous uint8 array of shape {shape}, "
                                 f"got {out.dtype} {out.shape}")
+        agents: np.ndarray = self._agent_rest
+        if agent_poses is not None:
+            agents = np.asarray(agent_poses, np.float64)
+            want = (n, len(self.scene.agents), 3)
+            if agents.shape != want:
+                raise RendererError(f"agent_poses: expected shape {want}, got {agents.shape}")
+            all_finite(agents, "agent_poses", error=RendererError)
+        agents = np.broadcast_to(agents, (n, len(self.scene.agents), 3))
         self._activate()
         view_proj, eyes = self._view_proj(poses)
         visible = None
@@ -454,11 +492,12 @@ class Renderer:
         for c0 in range(0, n, self._per_pass):
             c1 = min(n, c0 + self._per_pass)
             self._render_pass(c0, c1, view_proj, eyes,
-                              None if visible is None else visible[c0:c1], out[c0:c1])
+                              None if visible is None else visible[c0:c1], out[c0:c1],
+                              agents[c0:c1])
         return out
 
     def _render_pass(self, c0: int, c1: int, view_proj: np.ndarray, eyes: np.ndarray,
-                     visible: np.ndarray | None, out: np.ndarray) -> None:
+                     visible: np.ndarray | None, out: np.ndarray, agents: np.ndarray) -> None:
         ctx, k, t, frame = self._context, c1 - c0, self._per_pass, self._frame
         frame[: k * 16] = view_proj[c0:c1].ravel()
         frame[t * 16: t * 16 + 4 * k] = eyes[c0:c1].ravel()
@@ -487,6 +526,15 @@ class Renderer:
             self._indirect.write(commands)
             self._obstacle_vao.render_indirect(self._indirect, moderngl.TRIANGLES,
                                                count=len(commands))
+        if self._agent_vao is not None:
+            ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
+            ctx.depth_func, ctx.front_face, ctx.cull_face = "<", "cw", "back"
+            table = self._agent_poses
+            table[:k, :, 0:2] = agents[:, :, 0:2]
+            table[:k, :, 2], table[:k, :, 3] = np.cos(agents[:, :, 2]), np.sin(agents[:, :, 2])
+            self._agent_tex.write(table)
+            self._agent_tex.use(1)
+            self._agent_vao.render(moderngl.TRIANGLES, instances=k)
         ctx.enable_only(moderngl.DEPTH_TEST)
         ctx.depth_func = "<="
         fbo.depth_mask = False

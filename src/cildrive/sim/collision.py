@@ -12,8 +12,12 @@ Semantics, per vehicle:
   width is not.
 - **Edge.** The footprint is not *covered* by the drivable area: any part of it outside the
   area (by any positive amount) is a crash. Lying exactly on the edge from inside is not.
-- If both hold, the obstacle wins. If several obstacles are hit, the one with the largest
-  overlap area is reported (the lowest index among equals, e.g. when only touching).
+- **Agent.** The footprint *intersects* a moving agent's footprint where that agent is now
+  (the agents' corners are passed to :meth:`CollisionWorld.check`, see
+  :mod:`cildrive.sim.agents`).
+- An obstacle wins over an agent, and both over the edge. If several obstacles (or agents)
+  are hit, the one with the largest overlap area is reported (the lowest index among
+  equals, e.g. when only touching).
 - ``point`` is where: the centroid of the overlap with the reported obstacle (for a touch,
   the centroid of the shared points or segment), or the centroid of the part of the
   footprint outside the drivable area.
@@ -33,7 +37,7 @@ from typing import Any
 import numpy as np
 import shapely
 
-from cildrive.sim.scene import Obstacle, Scene
+from cildrive.sim.scene import Agent, Obstacle, Scene
 
 
 class CrashKind(enum.IntEnum):
@@ -42,6 +46,7 @@ class CrashKind(enum.IntEnum):
     NONE = 0
     OBSTACLE = 1
     EDGE = 2  # left the drivable area
+    AGENT = 3  # a moving agent (pedestrian, car)
 
     @property
     def label(self) -> str:
@@ -54,15 +59,17 @@ class CollisionResult:
 
     crashed: np.ndarray  # (N,) bool
     kind: np.ndarray  # (N,) int8, values of CrashKind
-    obstacle_index: np.ndarray  # (N,) int64, index into scene.obstacles, -1 if none
+    obstacle_index: np.ndarray  # (N,) int64, index into scene.obstacles (or agents), -1
     point: np.ndarray  # (N, 2) float64 [m], NaN where nothing was hit
     obstacles: tuple[Obstacle, ...] = field(default=(), repr=False)
+    agents: tuple[Agent, ...] = field(default=(), repr=False)
 
     def describe(self, i: int) -> dict[str, Any]:
         """Vehicle ``i``'s crash as plain Python values, for an env's ``info`` dict.
 
-        Keys: ``kind`` ("none", "obstacle" or "edge"), ``obstacle_id`` and ``obstacle_kind``
-        (``None`` unless an obstacle was hit), ``x`` and ``y`` [m] (``None`` if no crash).
+        Keys: ``kind`` ("none", "obstacle", "edge" or "agent"), ``obstacle_id`` and
+        ``obstacle_kind`` (``None`` unless an obstacle was hit), ``x`` and ``y`` [m]
+        (``None`` if no crash); for an agent also ``agent_id`` and ``agent_kind``.
         """
         kind = CrashKind(int(self.kind[i]))
         out: dict[str, Any] = {"kind": kind.label, "obstacle_id": None, "obstacle_kind": None}
@@ -70,6 +77,9 @@ class CollisionResult:
             obstacle = self.obstacles[int(self.obstacle_index[i])]
             out["obstacle_id"] = obstacle.id
             out["obstacle_kind"] = str(obstacle.kind)
+        elif kind is CrashKind.AGENT:
+            agent = self.agents[int(self.obstacle_index[i])]
+            out["agent_id"], out["agent_kind"] = agent.id, str(agent.kind)
         crashed = kind is not CrashKind.NONE
         out["x"] = float(self.point[i, 0]) if crashed else None
         out["y"] = float(self.point[i, 1]) if crashed else None
@@ -90,9 +100,12 @@ class CollisionWorld:
         )
         shapely.prepare(self.obstacle_geoms)
         self.tree = shapely.STRtree(self.obstacle_geoms)
+        self.agents = tuple(scene.agents)
 
-    def check(self, footprints: np.ndarray, active: np.ndarray | None = None) -> CollisionResult:
-        """Check footprints (N, 4, 2) [m]; vehicles outside ``active`` (N,) never crash."""
+    def check(self, footprints: np.ndarray, active: np.ndarray | None = None,
+              agents: np.ndarray | None = None) -> CollisionResult:
+        """Check footprints (N, 4, 2) [m]; vehicles outside ``active`` (N,) never crash.
+        ``agents`` (N, A, 4, 2): where the scene's agents are for each vehicle."""
         corners = np.asarray(footprints, dtype=np.float64)
         if corners.ndim != 3 or corners.shape[1:] != (4, 2):
             raise ValueError(
@@ -107,6 +120,9 @@ class CollisionWorld:
             polys = _polygons(corners[idx])
             # Obstacles first: they win, and an edge crash needs no details then.
             self._obstacles(polys, idx, kind, obstacle_index, point)
+            if agents is not None and self.agents:
+                self._agents(polys, corners[idx], np.asarray(agents, np.float64)[idx], idx,
+                             kind, obstacle_index, point)
             self._edges(polys, idx, kind, point)
         return CollisionResult(
             crashed=kind != CrashKind.NONE,
@@ -114,7 +130,43 @@ class CollisionWorld:
             obstacle_index=obstacle_index,
             point=point,
             obstacles=self.obstacles,
+            agents=self.agents,
         )
+
+    def _agents(self, polys: np.ndarray, vehicles: np.ndarray, corners: np.ndarray,
+                idx: np.ndarray, kind: np.ndarray, index: np.ndarray, point: np.ndarray
+                ) -> None:
+        if corners.ndim != 4 or corners.shape[2:] != (4, 2):
+            raise ValueError(f"CollisionWorld.check: agents must be (N, A, 4, 2), got "
+                             f"{corners.shape}")
+        # cheap first: bounding circles, then exact polygons for the pairs that may touch
+        centre_v, centre_a = vehicles.mean(axis=1), corners.mean(axis=2)
+        reach_v = np.linalg.norm(vehicles - centre_v[:, None], axis=-1).max(axis=1)
+        reach_a = np.linalg.norm(corners - centre_a[:, :, None], axis=-1).max(axis=2)
+        gap = np.linalg.norm(centre_a - centre_v[:, None], axis=-1)
+        near = gap <= reach_a + reach_v[:, None] + 1e-6
+        free = kind[idx] == CrashKind.NONE
+        veh, ag = np.nonzero(near & free[:, None])
+        if veh.size == 0:
+            return
+        agent_polys = _polygons(corners[veh, ag])
+        hit = shapely.intersects(polys[veh], agent_polys)
+        if not hit.any():
+            return
+        veh, ag, agent_polys = veh[hit], ag[hit], agent_polys[hit]
+        overlap = shapely.intersection(polys[veh], agent_polys)
+        order = np.lexsort((ag, -shapely.area(overlap), veh))
+        veh, ag, overlap = veh[order], ag[order], overlap[order]
+        first = np.ones(veh.size, dtype=bool)
+        first[1:] = veh[1:] != veh[:-1]
+        veh, ag, overlap = veh[first], ag[first], overlap[first]
+        where = shapely.centroid(overlap)
+        empty = shapely.is_empty(where)
+        where[empty] = shapely.centroid(polys[veh[empty]])
+        rows = idx[veh]
+        kind[rows] = CrashKind.AGENT
+        index[rows] = ag
+        point[rows] = shapely.get_coordinates(where)
 
     def _edges(
         self, polys: np.ndarray, idx: np.ndarray, kind: np.ndarray, point: np.ndarray

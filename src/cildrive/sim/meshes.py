@@ -11,6 +11,8 @@ Plain numpy arrays that :mod:`cildrive.sim.camera` uploads:
   sorted along a space-filling curve so that what one camera sees is a few contiguous
   index ranges; :meth:`ObstacleMesh.visible` and :func:`draw_commands` turn poses into
   those ranges.
+* :func:`agent_mesh`: every moving agent in its own frame (pedestrians with legs, arms
+  and a head; cars like parked ones), placed per camera by the renderer.
 
 Units: metres, world frame x east, y north, z up. Colours: linear RGB in [0, 1].
 """
@@ -24,10 +26,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from cildrive.sim.ground import GroundImage, encode, ground_image
-from cildrive.sim.scene import Obstacle, ObstacleKind, ObstacleShape, Scene
+from cildrive.sim.scene import Agent, AgentKind, Obstacle, ObstacleKind, ObstacleShape, Scene
 
-__all__ = ["GroundImage", "ObstacleMesh", "draw_commands", "encode", "ground_image",
-           "ground_mesh", "obstacle_mesh"]
+__all__ = ["AgentMesh", "GroundImage", "ObstacleMesh", "agent_mesh", "draw_commands", "encode",
+           "ground_image", "ground_mesh", "obstacle_mesh"]
 
 
 @dataclass(frozen=True)
@@ -243,3 +245,59 @@ def _spatial_order(centres: np.ndarray, cell_m: float = 6.0) -> np.ndarray:
         for axis in range(2):
             code |= ((cells[:, axis] >> np.uint64(bit)) & np.uint64(1)) << np.uint64(2 * bit + axis)
     return np.argsort(code, kind="stable")
+
+
+# ------------------------------------------------------------------------- agent mesh
+SKIN_RGB = (0.5, 0.34, 0.25)
+HAIR_RGB = (0.06, 0.045, 0.035)
+TROUSERS_RGB = (0.05, 0.055, 0.07)
+
+
+@dataclass(frozen=True)
+class AgentMesh:
+    """Every moving agent's solid in its own frame (x forward, y left, z up), as indexed
+    triangles; the renderer places agent ``a``'s vertices at that agent's pose per camera."""
+
+    vertices: np.ndarray  # (V, 13) float32: position, normal, linear colour, seed, agent
+    indices: np.ndarray  # (I,) uint32, counter-clockwise seen from outside
+
+
+def agent_mesh(agents: tuple[Agent, ...]) -> AgentMesh:
+    """Pedestrians as legs, a torso with arms and a head with hair; cars like parked cars
+    (a body darkening towards the ground and a tapered cabin with dark windows)."""
+    seeds = np.random.default_rng(54321).random((len(agents), 3))
+    verts, idx, n = [], [], 0
+    for k, agent in enumerate(agents):
+        mb = _MeshBuilder()
+        _add_agent(mb, agent, seeds[k])
+        v = np.concatenate(mb.verts)
+        verts.append(np.column_stack([v, np.full(len(v), k, np.float32)]))
+        idx.append(np.concatenate(mb.idx) + np.uint32(n))
+        n += len(v)
+    if not verts:
+        return AgentMesh(np.zeros((0, 13), np.float32), np.zeros(0, np.uint32))
+    return AgentMesh(np.concatenate(verts).astype(np.float32), np.concatenate(idx))
+
+
+def _add_agent(mb: _MeshBuilder, agent: Agent, seed: np.ndarray) -> None:
+    L, W, H, c = agent.length_m, agent.width_m, agent.height_m, agent.colour
+
+    def box(length: float, width: float, dx: float = 0.0, dy: float = 0.0) -> np.ndarray:
+        hl, hw = 0.5 * length, 0.5 * width
+        return np.array([[-hl + dx, -hw + dy], [hl + dx, -hw + dy], [hl + dx, hw + dy],
+                         [-hl + dx, hw + dy]])
+
+    if agent.kind is AgentKind.CAR:
+        mb.prism(box(L, W), 0.0, 0.58 * H, (UNDERBODY_RGB, c), c, seed)
+        mb.prism(box(0.55 * L, 0.86 * W, -0.06 * L), 0.58 * H, H, GLASS_RGB, c, seed,
+                 top_ring=box(0.4 * L, 0.74 * W, -0.09 * L))
+        return
+    for side in (-1.0, 1.0):  # legs, and arms hanging beside the torso
+        mb.prism(box(0.5 * L, 0.3 * W, dy=side * 0.2 * W), 0.0, 0.48 * H, TROUSERS_RGB,
+                 TROUSERS_RGB, seed)
+        mb.prism(box(0.4 * L, 0.16 * W, dy=side * 0.42 * W), 0.46 * H, 0.8 * H, c, c, seed)
+    mb.prism(box(0.6 * L, 0.68 * W), 0.47 * H, 0.82 * H, c, c, seed)
+    t = np.linspace(0.0, 2.0 * math.pi, 8, endpoint=False)
+    r = 0.065 * H
+    head = np.stack([r * np.cos(t), r * np.sin(t)], axis=1)
+    mb.prism(head, 0.84 * H, H, SKIN_RGB, HAIR_RGB, seed)

@@ -1,4 +1,5 @@
-"""The scene: a road graph, the drivable area, intersections, obstacles, starts, materials.
+"""The scene: a road graph, the drivable area, intersections, obstacles, moving agents,
+starts, materials.
 
 A :class:`Scene` is an immutable description of one driving environment. It is made
 from a YAML scene file by :mod:`cildrive.sim.scene_io` (which validates it), by the
@@ -200,6 +201,60 @@ class Obstacle:
         return Polygon(transform_points(local, self.pose.x, self.pose.y, self.pose.yaw))
 
 
+class AgentKind(enum.StrEnum):
+    """What a moving agent is; decides its default size, height, colour, speed and look."""
+
+    PEDESTRIAN = "pedestrian"
+    CAR = "car"
+
+
+class AgentRepeat(enum.StrEnum):
+    """What an agent does at the end of its path."""
+
+    ONCE = "once"  # stops there, and stays
+    LOOP = "loop"  # goes on from the last point straight back to the first, and round again
+    BACK_AND_FORTH = "back_and_forth"  # walks the path back, then forth again, and so on
+
+
+DEFAULT_AGENT_SIZE_M: dict[AgentKind, tuple[float, float]] = {  # (length, width)
+    AgentKind.PEDESTRIAN: (0.45, 0.6),
+    AgentKind.CAR: (4.4, 1.8),
+}
+DEFAULT_AGENT_HEIGHT_M: dict[AgentKind, float] = {AgentKind.PEDESTRIAN: 1.75, AgentKind.CAR: 1.5}
+DEFAULT_AGENT_COLOUR: dict[AgentKind, tuple[float, float, float]] = {
+    AgentKind.PEDESTRIAN: (0.12, 0.25, 0.6),  # the jacket
+    AgentKind.CAR: (0.1, 0.3, 0.55),
+}
+DEFAULT_AGENT_SPEED_MPS: dict[AgentKind, float] = {AgentKind.PEDESTRIAN: 1.3,
+                                                   AgentKind.CAR: 2.0}
+
+
+@dataclass(frozen=True, kw_only=True)
+class Agent:
+    """A moving obstacle: it follows ``path`` at the speeds given, from its start trigger.
+
+    Until the trigger it stands at the first point, facing along the path. It starts once
+    the episode has run ``start_after_s`` seconds and, if ``start_within_m`` is set, the
+    ego car's rear axle is that close to it (both must hold). ``speeds_mps`` has one speed
+    per path point (linear in distance along the path between them) or a single speed.
+    ``reverse`` turns the agent to face against its travel (a car backing out of a bay).
+    Motion is a function of the time since the trigger only: deterministic.
+    """
+
+    id: str
+    kind: AgentKind
+    path: tuple[tuple[float, float], ...]
+    speeds_mps: tuple[float, ...]
+    start_after_s: float = 0.0
+    start_within_m: float | None = None
+    repeat: AgentRepeat = AgentRepeat.ONCE
+    reverse: bool = False
+    length_m: float  # along its facing
+    width_m: float
+    height_m: float
+    colour: tuple[float, float, float]  # linear RGB in [0, 1]
+
+
 @dataclass(frozen=True, kw_only=True)
 class StartPose:
     """A named place a vehicle can start from."""
@@ -249,6 +304,7 @@ class Scene:
     markings: tuple[Marking, ...] = ()
     ground: Ground = field(default_factory=Ground)
     area: AreaEdits = field(default_factory=AreaEdits)
+    agents: tuple[Agent, ...] = ()  # moving obstacles (:mod:`cildrive.sim.agents`)
 
     # ------------------------------------------------------------------ derived geometry
     @cached_property
@@ -297,8 +353,10 @@ class Scene:
 
     @cached_property
     def bounds(self) -> tuple[float, float, float, float]:
-        """(xmin, ymin, xmax, ymax) [m] of the drivable area and all obstacles."""
-        geoms = [self.drivable, *[o.footprint for o in self.obstacles]]
+        """(xmin, ymin, xmax, ymax) [m] of the drivable area, all obstacles and the agents'
+        paths."""
+        geoms = [self.drivable, *[o.footprint for o in self.obstacles],
+                 *[shapely.MultiPoint(a.path) for a in self.agents]]
         return tuple(float(v) for v in shapely.union_all(geoms).bounds)  # type: ignore[return-value]
 
     def start(self, start_id: str | None = None) -> StartPose:

@@ -41,9 +41,16 @@ from cildrive.core.yaml_io import EXCERPT_CHARS, YamlError, excerpt, parse_yaml,
 from cildrive.sim.builtin import BUILTIN_SCENES
 from cildrive.sim.generator import is_generated_spec, parse_spec
 from cildrive.sim.scene import (
+    DEFAULT_AGENT_COLOUR,
+    DEFAULT_AGENT_HEIGHT_M,
+    DEFAULT_AGENT_SIZE_M,
+    DEFAULT_AGENT_SPEED_MPS,
     DEFAULT_COLOUR,
     DEFAULT_HEIGHT_M,
     DEFAULT_SHAPE,
+    Agent,
+    AgentKind,
+    AgentRepeat,
     ArcSegment,
     AreaEdits,
     Ground,
@@ -325,7 +332,7 @@ class _Builder:
 
     def build(self) -> Scene:
         raw = self.raw
-        for section in ("nodes", "roads", "intersections", "obstacles", "starts"):
+        for section in ("nodes", "roads", "intersections", "obstacles", "agents", "starts"):
             self.unique(section, raw.get(section, []))
         nodes = tuple(
             Node(id=n["id"], x=float(n["xy"][0]), y=float(n["xy"][1])) for n in raw["nodes"]
@@ -345,6 +352,7 @@ class _Builder:
         seen_obstacle_ids = {o.id for o in obstacles}
         if len(seen_obstacle_ids) != len(obstacles):
             raise self.fail("obstacles", "obstacle ids (given or automatic) must be unique")
+        agents = tuple(self.agent(i, a) for i, a in enumerate(raw.get("agents", [])))
         starts = tuple(
             StartPose(id=s["id"], pose=Pose2D(x=s["pose"][0], y=s["pose"][1], yaw=s["pose"][2]))
             for s in raw.get("starts", [])
@@ -379,7 +387,7 @@ class _Builder:
         scene = Scene(
             name=raw["name"], description=raw.get("description", ""), nodes=nodes, roads=roads,
             intersections=intersections, obstacles=obstacles, starts=starts, markings=markings,
-            ground=ground, area=area,
+            ground=ground, area=area, agents=agents,
         )
         try:
             self.check_area(scene)
@@ -469,6 +477,31 @@ class _Builder:
             shape=ObstacleShape(o.get("shape", DEFAULT_SHAPE[kind].value)),
         )
 
+    def agent(self, i: int, a: dict[str, Any]) -> Agent:
+        kind = AgentKind(a["kind"])
+        key = f"agents[{i}]"
+        path = tuple((float(x), float(y)) for x, y in a["path"])
+        for j, (p, q) in enumerate(itertools.pairwise(path)):
+            if math.dist(p, q) < 0.01:
+                raise self.fail(f"{key}.path[{j + 1}]", "repeats the point before it (points "
+                                "must be at least 0.01 m apart)")
+        speed = a.get("speed", DEFAULT_AGENT_SPEED_MPS[kind])
+        speeds = (float(speed),) if isinstance(speed, int | float) else tuple(map(float, speed))
+        if len(speeds) not in (1, len(path)):
+            raise self.fail(f"{key}.speed", f"gives {len(speeds)} speeds for {len(path)} path "
+                            "points: give one number, or one speed per point")
+        start = a.get("start", {})
+        length, width = a.get("size", DEFAULT_AGENT_SIZE_M[kind])
+        return Agent(
+            id=a["id"], kind=kind, path=path, speeds_mps=speeds,
+            start_after_s=float(start.get("time", 0.0)),
+            start_within_m=float(start["ego_within"]) if "ego_within" in start else None,
+            repeat=AgentRepeat(a.get("repeat", "once")), reverse=bool(a.get("reverse", False)),
+            length_m=float(length), width_m=float(width),
+            height_m=float(a.get("height", DEFAULT_AGENT_HEIGHT_M[kind])),
+            colour=_colour(a.get("colour"), DEFAULT_AGENT_COLOUR[kind]),
+        )
+
     def check_area(self, scene: Scene) -> None:
         area = scene.drivable
         if area.is_empty or area.area <= 0.0:
@@ -553,7 +586,23 @@ def scene_to_dict(scene: Scene) -> dict[str, Any]:
             "subtract": [[_pt(p) for p in poly] for poly in scene.area.subtract],
         },
     }
+    if scene.agents:  # only where there are any: older scenes keep their bytes and digests
+        doc["agents"] = [_agent_dict(a) for a in scene.agents]
     return doc
+
+
+def _agent_dict(a: Agent) -> dict[str, Any]:
+    start: dict[str, Any] = {"time": _num(a.start_after_s)}
+    if a.start_within_m is not None:
+        start["ego_within"] = _num(a.start_within_m)
+    speeds = [_num(v) for v in a.speeds_mps]
+    return {
+        "id": a.id, "kind": a.kind.value, "path": [_pt(p) for p in a.path],
+        "speed": speeds[0] if len(speeds) == 1 else speeds, "start": start,
+        "repeat": a.repeat.value, "reverse": a.reverse,
+        "size": [_num(a.length_m), _num(a.width_m)], "height": _num(a.height_m),
+        "colour": [_num(c) for c in a.colour],
+    }
 
 
 def scene_to_yaml(scene: Scene) -> str:
