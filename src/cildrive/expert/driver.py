@@ -1,10 +1,11 @@
 """The expert driver: pure pursuit on the planned route, obstacle avoidance, speed rule.
 
-The expert is privileged: it reads the route, the vehicle's pose and speed, and the
-scene's obstacles and drivable area. Nothing else in cildrive may (a learned policy sees
-only its observation). It drives N vehicles of one :class:`~cildrive.sim.batch.DriveBatch`
-at once: :meth:`ExpertDriver.reset` gives slot ``i`` its plan (and builds the route's
-avoidance zones, once), :meth:`ExpertDriver.act` returns the (N, 2) actions
+The expert is privileged: it reads the route, the vehicle's pose and speed, the
+scene's obstacles and drivable area, and where the moving agents are and will be.
+Nothing else in cildrive may (a learned policy sees only its observation). It drives N
+vehicles of one :class:`~cildrive.sim.batch.DriveBatch` at once:
+:meth:`ExpertDriver.reset` gives slot ``i`` its plan (and builds the route's avoidance
+zones, once), :meth:`ExpertDriver.act` returns the (N, 2) actions
 ``[steer_norm, target_speed_mps]`` of every slot.
 
 Per vehicle and control step:
@@ -18,7 +19,9 @@ Per vehicle and control step:
 4. ``delta = atan(2 L sin(alpha) / Ld)`` to that point; steering wheel = ``delta`` times
    the steering ratio, clipped to full lock (+-540 deg,
    :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`); normalised by full lock;
-5. target speed from the normalised steering (:mod:`cildrive.expert.speed`).
+5. target speed from the normalised steering (:mod:`cildrive.expert.speed`);
+6. in a scene with moving agents, at most the speed that leaves room to stop for one in or
+   entering the path (:mod:`cildrive.expert.yielding`).
 
 See docs/expert.md.
 """
@@ -43,6 +46,7 @@ from cildrive.expert.pure_pursuit import (
     wheel_from_delta,
 )
 from cildrive.expert.speed import SpeedRule
+from cildrive.expert.yielding import YieldConfig, Yielding
 from cildrive.navigation.planner import GlobalPlanner, Plan
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.scene import Scene
@@ -58,7 +62,8 @@ PROJECT_AHEAD_M = 8.0
 
 @dataclass(frozen=True, kw_only=True)
 class ExpertConfig:
-    """How the expert drives. ``avoidance=None`` drives the route blind to obstacles."""
+    """How the expert drives. ``avoidance=None`` drives the route blind to obstacles,
+    ``yielding=None`` blind to moving agents."""
 
     lookahead_base_m: float = 2.5  # Ld0
     lookahead_gain_s: float = 0.4  # k: Ld grows by k metres per m/s
@@ -66,6 +71,7 @@ class ExpertConfig:
     corner_radius_m: float = 4.0  # corners of the route at nodes are rounded to this; 0: not
     avoidance: AvoidanceConfig | None = field(default_factory=AvoidanceConfig)
     speed: SpeedRule = field(default_factory=SpeedRule)
+    yielding: YieldConfig | None = field(default_factory=YieldConfig)  # None: blind to agents
 
     def __post_init__(self) -> None:
         positive(self.lookahead_base_m, "expert.lookahead_base_m")
@@ -77,6 +83,8 @@ class ExpertConfig:
         check(self.avoidance is None or isinstance(self.avoidance, AvoidanceConfig),
               "expert.avoidance", "must be an AvoidanceConfig or None")
         check(isinstance(self.speed, SpeedRule), "expert.speed", "must be a SpeedRule")
+        check(self.yielding is None or isinstance(self.yielding, YieldConfig),
+              "expert.yielding", "must be a YieldConfig or None")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> ExpertConfig:
@@ -111,6 +119,8 @@ class ExpertDriver:
         self.slots: dict[int, _Slot] = {}
         self.lookahead_xy = np.zeros((0, 2))
         self.shift_m = np.zeros(0)
+        self.yielding = (None if self.config.yielding is None else Yielding(
+            self.vehicle, self.config.yielding, self.config.speed.cruise_speed_mps))
 
     def reset(self, slot: int, plan: Plan, rng: np.random.Generator | None = None) -> None:
         """Give ``slot`` a new plan (a new episode); the expert draws no random numbers."""
@@ -161,6 +171,12 @@ class ExpertDriver:
             steer = wheel / p.max_steer_wheel_rad
             out[live, 0] = steer
             out[live, 1] = self.config.speed.target(steer)
+            if batch.agents is not None and self.yielding is not None:  # 6. moving agents
+                for i in np.flatnonzero(live).tolist():
+                    st = self.slots[i]
+                    cap = self.yielding.speed_cap(i, batch.agents, st.path, st.progress_m,
+                                                  float(batch.time_s[i]))
+                    out[i, 1] = min(out[i, 1], cap)
         return out
 
     def command(self, slot: int, pose: np.ndarray, speed_mps: float, progress_m: float

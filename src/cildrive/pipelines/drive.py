@@ -63,6 +63,7 @@ def describe(result: EpisodeResult) -> str:
     if result.outcome == Outcome.CRASH.label and result.crash:
         c = result.crash
         what = (f"into {c['obstacle_id']} ({c['obstacle_kind']})" if c.get("obstacle_id")
+                else f"into {c['agent_id']} (a moving {c['agent_kind']})" if c.get("agent_id")
                 else "off the drivable area")
         return (f"{head} {what} at ({c['x']:.1f}, {c['y']:.1f}) after "
                 f"{result.duration_s:.1f} s, {result.distance_m:.1f} m")

@@ -11,7 +11,8 @@ The metrics: ``runs``, ``successes``, ``crashes``, ``timeouts``, ``route_deviati
 ``command_accuracy`` (correct over decided crossings, pooled over runs; None without a
 decided crossing), ``command_accuracy_by_purpose`` (per commanded purpose: commanded,
 correct, accuracy), ``command_confusion`` (commanded -> taken -> count),
-``crashes_by_kind`` (obstacle or edge),
+``crashes_by_kind`` (obstacle, edge or agent), ``agent_collisions`` (crashes into
+moving agents),
 ``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
 ``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance of
 the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``,
@@ -114,6 +115,7 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "crashes_by_kind": dict(Counter(str(c.get("kind")) for c in crashes)),
         "crashes_by_obstacle_kind": dict(Counter(str(c["obstacle_kind"]) for c in crashes
                                                  if c.get("obstacle_kind"))),
+        "agent_collisions": sum(c.get("kind") == "agent" for c in crashes),
         "route_completion": mean([r.route_completion for r in results]),
         "distance_km": distance_km,
         "km_per_crash": distance_km / len(crashes) if crashes else None,

@@ -22,8 +22,8 @@ from typing import Any
 from cildrive.core.outcomes import Outcome
 
 # CARLA leaderboard penalty coefficients, by what was hit
-PENALTY_PEDESTRIAN = 0.50  # (no pedestrians here)
-PENALTY_VEHICLE = 0.60  # a parked car
+PENALTY_PEDESTRIAN = 0.50  # a walking agent
+PENALTY_VEHICLE = 0.60  # a parked car, or a moving one
 PENALTY_STATIC = 0.65  # anything else: pillar, wall, cone, curb, the drivable area's edge
 PENALTY: dict[str, float] = {"parked_car": PENALTY_VEHICLE, "pedestrian": PENALTY_PEDESTRIAN}
 ROUTE_DEVIATION = Outcome.ROUTE_DEVIATION.label
@@ -34,6 +34,8 @@ def penalty(run: Mapping[str, Any]) -> float:
     if run.get("outcome") != "crash":
         return 1.0
     crash = run.get("crash") or {}
+    if crash.get("kind") == "agent":
+        return PENALTY_PEDESTRIAN if crash.get("agent_kind") == "pedestrian" else PENALTY_VEHICLE
     return PENALTY.get(str(crash.get("obstacle_kind")), PENALTY_STATIC)
 
 

@@ -1,0 +1,130 @@
+"""The expert yields to moving agents: it slows or stops for one in or entering its path.
+
+For each vehicle and control step (:meth:`Yielding.speed_cap`):
+
+1. Each agent's poses over the next ``horizon_s`` seconds are read off its own motion
+   (the expert is privileged; an agent not started yet is taken to start as soon as its
+   time trigger allows, which is the cautious reading of a distance trigger).
+2. Each future position is projected onto the stretch of the pursued path ahead. It is
+   *in the path* if its lateral offset is within half the car's width, the agent's
+   bounding radius and ``lateral_margin_m``.
+3. Driving on at the cruise speed, the car's body would cover that point of the path
+   from ``time_margin_s`` before its front reaches it to ``time_margin_s`` after its rear
+   has passed it. If the agent is in the path at such a time, it is a conflict.
+4. The car must then stop ``stop_gap_m`` before the nearest conflict (less the agent's
+   radius): the speed cap is ``sqrt(2 * decel_mps2 * room)``, zero without room. It
+   drives on at the speed rule's pace once no conflict is left (the agent has crossed,
+   or is far enough ahead: a slow car ahead is followed at a distance).
+
+Judging conflicts by the cruise speed rather than the current one keeps the decision from
+flickering: a car that has stopped waits until going on *at cruise* would be safe.
+The expert never passes a moving agent; it follows or waits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from cildrive.core.checks import non_negative, positive
+from cildrive.sim.agents import AgentWorld
+from cildrive.sim.roadgraph import Route
+from cildrive.sim.vehicle import VehicleParams
+
+
+@dataclass(frozen=True, kw_only=True)
+class YieldConfig:
+    """How the expert yields to moving agents."""
+
+    horizon_s: float = 6.0  # how far ahead in time agents are followed
+    step_s: float = 0.25  # their sampling in time
+    look_m: float = 30.0  # how far along the path ahead conflicts are looked for
+    lateral_margin_m: float = 0.6  # beyond the half widths, sideways
+    time_margin_s: float = 1.5  # before the front arrives and after the rear has passed
+    stop_gap_m: float = 2.0  # wanted gap between the front bumper and the agent
+    decel_mps2: float = 1.5  # the braking the speed cap plans with
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            non_negative(getattr(self, f.name), f"expert.yielding.{f.name}")
+        for name in ("horizon_s", "step_s", "look_m", "decel_mps2"):
+            positive(getattr(self, name), f"expert.yielding.{name}")
+
+
+class Yielding:
+    """Speed caps for the vehicles of a batch whose scene has agents."""
+
+    def __init__(self, vehicle: VehicleParams, config: YieldConfig, cruise_mps: float):
+        self.vehicle, self.config = vehicle, config
+        self.cruise_mps = max(float(cruise_mps), 0.5)
+        self.taus = np.arange(0.0, config.horizon_s + 1e-9, config.step_s)
+        self.last_conflict: dict[int, tuple[str, float] | None] = {}  # for tests and plots
+
+    def speed_cap(self, slot: int, agents: AgentWorld, path: Route, progress_m: float,
+                  now_s: float) -> float:
+        """The highest target speed [m/s] that leaves room to stop for agents (inf: none
+        in the way) for the vehicle in ``slot``, at ``progress_m`` along ``path``."""
+        cfg, veh = self.config, self.vehicle
+        front_m = veh.length_m - veh.rear_overhang_m  # rear axle to the front bumper
+        s_front = progress_m + front_m
+        window = _window(path, progress_m - veh.rear_overhang_m, s_front + cfg.look_m)
+        if window is None:
+            return math.inf
+        best, who = math.inf, None
+        for j, track in enumerate(agents.tracks):
+            agent = track.agent
+            if agents.started(slot)[j]:
+                elapsed = (agents.steps[slot] - agents.start_step[slot, j]) * agents.dt
+                future = elapsed + self.taus
+            else:
+                future = self.taus - max(agent.start_after_s - now_s, 0.0)
+            poses, _ = track.pose(np.where(future > 0.0, future, np.nan))
+            arc, lateral = _project(window, poses[:, :2])
+            r = track.radius_m
+            inside = (np.abs(lateral) <= 0.5 * veh.width_m + r + cfg.lateral_margin_m) & (
+                arc >= progress_m - veh.rear_overhang_m - r)
+            if not inside.any():
+                continue
+            # when the body would cover each point driving on at cruise
+            arrive = (arc - r - s_front) / self.cruise_mps - cfg.time_margin_s
+            leave = (arc + r - progress_m + veh.rear_overhang_m) / self.cruise_mps \
+                + cfg.time_margin_s
+            conflict = inside & (self.taus >= arrive) & (self.taus <= leave)
+            if conflict.any():
+                a = float(arc[conflict].min()) - r
+                if a < best:
+                    best, who = a, agent.id
+        self.last_conflict[int(slot)] = None if who is None else (who, best)
+        if who is None:
+            return math.inf
+        room = best - cfg.stop_gap_m - s_front
+        return math.sqrt(2.0 * cfg.decel_mps2 * room) if room > 0.0 else 0.0
+
+
+def _window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The path's points (K, 2) and arc lengths (K,) between ``lo_m`` and ``hi_m``."""
+    arc = path.arc_m
+    i0 = max(int(np.searchsorted(arc, lo_m)) - 1, 0)
+    i1 = min(int(np.searchsorted(arc, hi_m)) + 1, len(arc) - 1)
+    if i1 <= i0:
+        return None
+    return path.points[i0 : i1 + 1], arc[i0 : i1 + 1]
+
+
+def _project(window: tuple[np.ndarray, np.ndarray], xy: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """Arc length (M,) and signed lateral offset (M,) of points (M, 2) on the window."""
+    pts, arc = window
+    a, ab = pts[:-1], np.diff(pts, axis=0)  # (K-1, 2)
+    ab2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
+    rel = xy[:, None, :] - a[None]  # (M, K-1, 2)
+    t = np.clip((rel * ab).sum(axis=2) / ab2, 0.0, 1.0)
+    d = rel - t[..., None] * ab
+    d2 = (d * d).sum(axis=2)
+    j = d2.argmin(axis=1)
+    rows = np.arange(len(xy))
+    cross = ab[j, 0] * rel[rows, j, 1] - ab[j, 1] * rel[rows, j, 0]
+    along = arc[j] + t[rows, j] * np.sqrt(ab2[j])
+    return along, np.copysign(np.sqrt(d2[rows, j]), cross)
