@@ -52,6 +52,7 @@ class _View:
 
     def __init__(self, batch: Any, routes: list[Route | None]):
         self.n, self.vehicles, self.outcome = batch.n, batch.vehicles, batch.outcome
+        self.agents, self.time_s = batch.agents, batch.time_s
         self.routes = routes
 
 

@@ -33,6 +33,8 @@ from cildrive.sim.agents import AgentWorld
 from cildrive.sim.roadgraph import Route
 from cildrive.sim.vehicle import VehicleParams
 
+WINDOW_STEP = 4  # route points (0.25 m apart) per chord of the path conflicts are found on
+
 
 @dataclass(frozen=True, kw_only=True)
 class YieldConfig:
@@ -73,8 +75,14 @@ class Yielding:
         if window is None:
             return math.inf
         best, who = math.inf, None
+        corridor = 0.5 * veh.width_m + cfg.lateral_margin_m
         for j, track in enumerate(agents.tracks):
             agent = track.agent
+            # too far from the stretch ahead to reach it within the horizon at top speed
+            reach = corridor + track.radius_m + cfg.horizon_s * max(agent.speeds_mps) + 1.0
+            gap = np.linalg.norm(window[0] - agents.poses[slot, j, :2], axis=1).min()
+            if gap > reach:
+                continue
             if agents.started(slot)[j]:
                 elapsed = (agents.steps[slot] - agents.start_step[slot, j]) * agents.dt
                 future = elapsed + self.taus
@@ -83,7 +91,7 @@ class Yielding:
             poses, _ = track.pose(np.where(future > 0.0, future, np.nan))
             arc, lateral = _project(window, poses[:, :2])
             r = track.radius_m
-            inside = (np.abs(lateral) <= 0.5 * veh.width_m + r + cfg.lateral_margin_m) & (
+            inside = (np.abs(lateral) <= corridor + r) & (
                 arc >= progress_m - veh.rear_overhang_m - r)
             if not inside.any():
                 continue
@@ -110,7 +118,10 @@ def _window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarr
     i1 = min(int(np.searchsorted(arc, hi_m)) + 1, len(arc) - 1)
     if i1 <= i0:
         return None
-    return path.points[i0 : i1 + 1], arc[i0 : i1 + 1]
+    # every WINDOW_STEP-th point (the chords of a 1 m step bulge by under 2 cm on the
+    # tightest curve, 7 m radius): a quarter of the work of projecting onto every point
+    keep = np.unique(np.append(np.arange(i0, i1 + 1, WINDOW_STEP), i1))
+    return path.points[keep], arc[keep]
 
 
 def _project(window: tuple[np.ndarray, np.ndarray], xy: np.ndarray

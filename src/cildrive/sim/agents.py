@@ -126,10 +126,11 @@ class AgentWorld:
         rows, cols = np.nonzero(fire)
         self.start_step[idx[rows], cols] = self.steps[idx[rows]]
         self.steps[idx] += 1
-        started = self.start_step[idx] >= 0
-        elapsed = np.where(started, (self.steps[idx, None] - self.start_step[idx]) * self.dt,
-                           np.nan)
-        self.poses[idx], self.speeds[idx] = self._poses(elapsed)
+        for j, track in enumerate(self.tracks):  # those not started stay where they stand
+            moving = idx[self.start_step[idx, j] >= 0]
+            if len(moving):
+                elapsed = (self.steps[moving] - self.start_step[moving, j]) * self.dt
+                self.poses[moving, j], self.speeds[moving, j] = track.pose(elapsed)
 
     def _poses(self, elapsed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         poses = np.empty((*elapsed.shape, 3))

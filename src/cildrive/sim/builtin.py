@@ -1,4 +1,5 @@
-"""The paper's two environments, built in: a narrow track and a parking lot.
+"""The paper's two environments, built in: a narrow track and a parking lot; and both with
+moving agents (``narrow_track_dynamic``, ``parking_lot_dynamic``).
 
 Both are made by the layout builders of :mod:`cildrive.sim.layout` and
 :mod:`cildrive.sim.lot_layout` (a ring road with rounded corners and a grid of cross
@@ -13,11 +14,21 @@ gives each environment two numbers, and the geometry holds them exactly
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 
 from cildrive.sim.layout import Bump, Gate, RingGrid, TrackLayout, build_track
 from cildrive.sim.lot_layout import CarIntrusion, EdgeIntrusion, LotLayout, build_lot
-from cildrive.sim.scene import GroundMaterial, ObstacleKind, Scene
+from cildrive.sim.scene import (
+    DEFAULT_AGENT_COLOUR,
+    DEFAULT_AGENT_HEIGHT_M,
+    DEFAULT_AGENT_SIZE_M,
+    Agent,
+    AgentKind,
+    GroundMaterial,
+    ObstacleKind,
+    Scene,
+)
 
 TRACK_WIDTH_M = 7.0  # the paper's narrow track
 TRACK_CURVATURE_PER_M = 0.14  # its tightest curve
@@ -106,9 +117,53 @@ def parking_lot() -> Scene:
     ))
 
 
+def _agent(id: str, kind: AgentKind, path: tuple[tuple[float, float], ...], speed_mps: float,
+           within_m: float, *, reverse: bool = False) -> Agent:
+    """An agent of the default size and look that starts as the ego car comes this close."""
+    length, width = DEFAULT_AGENT_SIZE_M[kind]
+    return Agent(id=id, kind=kind, path=path, speeds_mps=(speed_mps,), start_within_m=within_m,
+                 reverse=reverse, length_m=length, width_m=width,
+                 height_m=DEFAULT_AGENT_HEIGHT_M[kind], colour=DEFAULT_AGENT_COLOUR[kind])
+
+
+def narrow_track_dynamic() -> Scene:
+    """The narrow track with a pedestrian crossing the southern cross road and a car
+    driving across the northern one, each starting as the ego car comes near."""
+    walk, drive = AgentKind.PEDESTRIAN, AgentKind.CAR
+    return dataclasses.replace(
+        narrow_track(), name="narrow_track_dynamic",
+        description=("The narrow track with moving agents: a pedestrian crosses the southern "
+                     "cross road (x = 48 m) at y = 15 m, and a car drives across the northern "
+                     "one at y = 46 m, from grass to grass; each starts once the ego car is "
+                     "within 15 m (the car: 18 m)."),
+        agents=(_agent("walker", walk, ((42.0, 15.0), (54.0, 15.0)), 1.3, 15.0),
+                _agent("crossing_car", drive, ((37.0, 46.0), (59.0, 46.0)), 2.0, 18.0)),
+    )
+
+
+def parking_lot_dynamic() -> Scene:
+    """The parking lot with pedestrians crossing two aisles and a car backing out of an
+    empty bay across an aisle into the empty bay opposite, as the ego car comes near."""
+    walk = AgentKind.PEDESTRIAN
+    return dataclasses.replace(
+        parking_lot(), name="parking_lot_dynamic",
+        description=("The parking lot with moving agents: pedestrians cross the western aisle "
+                     "(x = 30 m) at y = 10 m and the eastern cross aisle (y = 20.5 m) at "
+                     "x = 72 m, and a car backs out of the empty bay at (54.7, 13.9) across "
+                     "the central aisle into the empty bay opposite; each starts once the ego "
+                     "car is within 14 m."),
+        agents=(_agent("walker_west", walk, ((25.0, 10.0), (35.0, 10.0)), 1.3, 14.0),
+                _agent("walker_east", walk, ((72.5, 15.0), (72.5, 26.0)), 1.2, 14.0),
+                _agent("backing_car", AgentKind.CAR, ((54.7, 13.9), (54.7, 27.0)), 1.0, 14.0,
+                       reverse=True)),
+    )
+
+
 BUILTIN_SCENES: dict[str, Callable[[], Scene]] = {
     "narrow_track": narrow_track,
     "parking_lot": parking_lot,
+    "narrow_track_dynamic": narrow_track_dynamic,
+    "parking_lot_dynamic": parking_lot_dynamic,
 }
 
 
@@ -132,5 +187,7 @@ __all__ = [
     "TRACK_WIDTH_M",
     "builtin_scene",
     "narrow_track",
+    "narrow_track_dynamic",
     "parking_lot",
+    "parking_lot_dynamic",
 ]
