@@ -12,7 +12,8 @@ The metrics: ``runs``, ``successes``, ``crashes``, ``timeouts``, ``route_deviati
 decided crossing), ``command_accuracy_by_purpose`` (per commanded purpose: commanded,
 correct, accuracy), ``command_confusion`` (commanded -> taken -> count),
 ``crashes_by_kind`` (obstacle, edge or agent), ``agent_collisions`` (crashes into
-moving agents),
+moving agents), ``stops``, ``mean_time_stopped_s``, ``min_agent_clearance_m`` and
+``min_ttc_s`` (moving agents only; see :class:`cildrive.rollout.harness.EpisodeResult`),
 ``crashes_by_obstacle_kind``, ``route_completion`` (mean), ``distance_km``,
 ``km_per_crash``, ``mean_abs_lateral_error_m``, ``min_clearance_m`` (least distance of
 the car's footprint to any obstacle over all runs), ``min_edge_clearance_m``,
@@ -116,6 +117,12 @@ def metrics(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "crashes_by_obstacle_kind": dict(Counter(str(c["obstacle_kind"]) for c in crashes
                                                  if c.get("obstacle_kind"))),
         "agent_collisions": sum(c.get("kind") == "agent" for c in crashes),
+        "stops": sum(r.stops for r in results),
+        "mean_time_stopped_s": mean([r.time_stopped_s for r in results]),
+        "min_agent_clearance_m": min((r.min_agent_clearance_m for r in results
+                                      if r.min_agent_clearance_m is not None), default=None),
+        "min_ttc_s": min((r.min_ttc_s for r in results if r.min_ttc_s is not None),
+                         default=None),
         "route_completion": mean([r.route_completion for r in results]),
         "distance_km": distance_km,
         "km_per_crash": distance_km / len(crashes) if crashes else None,

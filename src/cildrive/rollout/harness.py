@@ -113,6 +113,14 @@ class EpisodeResult:
     # One entry per crossing of the plan the car reached, in route order: intersection,
     # commanded, taken (None: the run ended inside the zone), correct (None likewise).
     crossings: list[dict[str, Any]] = field(default_factory=list)
+    # Stops: times the car came to a standstill (under STOPPED_MPS) after first moving
+    # faster than MOVING_MPS, and the time it stood so; and, in scenes with moving agents,
+    # the least gap from its footprint to an agent's and the least time to collision (that
+    # gap over the rate it shrank at, between control steps); None without agents.
+    stops: int = 0
+    time_stopped_s: float = 0.0
+    min_agent_clearance_m: float | None = None
+    min_ttc_s: float | None = None
 
     @property
     def steering(self) -> np.ndarray:
@@ -125,7 +133,8 @@ class EpisodeResult:
         for key in ("run_id", "seed", "scene", "start", "outcome", "crash", "route_length_m",
                     "route_completion", "distance_m", "duration_s", "steps",
                     "mean_abs_lateral_error_m", "max_abs_lateral_error_m", "min_clearance_m",
-                    "min_edge_clearance_m", "noisy", "noise_events"):
+                    "min_edge_clearance_m", "noisy", "noise_events", "stops", "time_stopped_s",
+                    "min_agent_clearance_m", "min_ttc_s"):
             v = getattr(self, key)
             out[key] = round(v, 4) if isinstance(v, float) else v
         out["spawn_key"] = [self.run_id]
@@ -290,6 +299,7 @@ class _Run:
     lateral: list[float] = field(default_factory=list)
     clearance_m: float = math.inf
     edge_clearance_m: float = math.inf
+    agent_gaps: list[float] = field(default_factory=list)
 
 
 class _Loop:
@@ -384,6 +394,7 @@ class _Loop:
         next_obs, _, terminated, _, _ = self.env.step(applied[:, :width])
         idx = np.flatnonzero(active)
         clear, edge = self.geometry.measure(idx)
+        gaps = self.geometry.agent_gaps(idx)
         for j, i in enumerate(idx):
             run = self.slots[i]
             assert run is not None
@@ -397,6 +408,8 @@ class _Loop:
             run.lateral.append(float(b.lateral_m[i]))
             run.clearance_m = min(run.clearance_m, float(clear[j]))
             run.edge_clearance_m = min(run.edge_clearance_m, float(edge[j]))
+            if gaps is not None:
+                run.agent_gaps.append(float(gaps[j]))
             if self.on_step is not None:
                 self.on_step(run.run_id, {
                     "image": obs["image"][i],
@@ -451,11 +464,36 @@ class _Loop:
             steer_applied_wheel_deg=np.array(run.applied_deg),
             deviation=deviation_record(info["deviation"], crossings),
             crossings=crossings,
+            **_stops(np.array(run.speeds), b.config.control_dt_s),
+            **_agent_gaps(run.agent_gaps, b.config.control_dt_s, b.agents is not None),
         )
         self.results[run.run_id] = res
         if self.on_episode_end is not None:
             self.on_episode_end(run.run_id, res)
         return res
+
+
+STOPPED_MPS = 0.1  # [m/s] slower than this is standing still
+MOVING_MPS = 0.5  # [m/s] stops count once the car has gone faster than this
+
+
+def _stops(speeds: np.ndarray, dt: float) -> dict[str, Any]:
+    moved = np.flatnonzero(speeds > MOVING_MPS)
+    if not moved.size:
+        return {"stops": 0, "time_stopped_s": 0.0}
+    low = speeds[moved[0]:] < STOPPED_MPS
+    starts = np.count_nonzero(low[1:] & ~low[:-1]) + int(low[0])
+    return {"stops": int(starts), "time_stopped_s": float(low.sum() * dt)}
+
+
+def _agent_gaps(gaps: list[float], dt: float, has_agents: bool) -> dict[str, Any]:
+    if not has_agents or not gaps:
+        return {"min_agent_clearance_m": None, "min_ttc_s": None}
+    g = np.array(gaps)
+    closing = (g[:-1] - g[1:]) / dt  # [m/s] how fast the gap shrank into each step
+    ttc = g[1:][closing > 1e-6] / closing[closing > 1e-6]
+    return {"min_agent_clearance_m": float(g.min()),
+            "min_ttc_s": float(ttc.min()) if ttc.size else None}
 
 
 class _Clearances:
@@ -472,6 +510,18 @@ class _Clearances:
                 c = shapely.get_coordinates(part)
                 segments.append(np.stack([c[:-1], c[1:]], axis=1))
         self.edges = shapely.STRtree(shapely.linestrings(np.concatenate(segments)))
+
+    def agent_gaps(self, idx: np.ndarray) -> np.ndarray | None:
+        """Footprint to the nearest moving agent's [m] of vehicles ``idx``; None without
+        agents."""
+        agents = self.batch.agents
+        if agents is None:
+            return None
+        if idx.size == 0:
+            return np.zeros(0)
+        polys = shapely.polygons(self.batch.vehicles.footprints()[idx])
+        others = shapely.polygons(agents.footprints(idx))  # (K, A)
+        return np.asarray(shapely.distance(polys[:, None], others).min(axis=1), np.float64)
 
     def measure(self, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(obstacle clearance, edge clearance) [m] of vehicles ``idx`` as they stand."""

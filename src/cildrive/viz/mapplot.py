@@ -1,4 +1,4 @@
-"""Top-down maps of a scene: the drivable area, markings, obstacles, zones and starts.
+"""Top-down maps of a scene: the drivable area, markings, obstacles, agents, zones, starts.
 
 :func:`plot_scene` draws onto a Matplotlib ``Axes`` (a new one when none is given) and
 returns it, so that callers can draw trajectories, routes or purposes on top (the
@@ -108,6 +108,25 @@ def _draw_obstacles(ax: Axes, scene: Scene) -> None:
         _fill(ax, obs.footprint, face, z, edgecolor=edge, lw=0.5)
 
 
+AGENT_PATH_COLOUR = "#e07b00"  # orange: where moving agents walk or drive
+
+
+def _draw_agents(ax: Axes, scene: Scene) -> None:
+    """Each moving agent's path as a dotted orange line, its footprint where it waits."""
+    for agent in scene.agents:
+        xy = np.asarray(agent.path)
+        ax.plot(xy[:, 0], xy[:, 1], color=AGENT_PATH_COLOUR, lw=1.0, linestyle=(0, (1, 1.5)),
+                zorder=Z_ZONE, gid="agent_path")
+        dx, dy = xy[1] - xy[0]
+        yaw = math.atan2(dy, dx) + (math.pi if agent.reverse else 0.0)
+        c, s = math.cos(yaw), math.sin(yaw)
+        hl, hw = 0.5 * agent.length_m, 0.5 * agent.width_m
+        corners = [(xy[0, 0] + c * u - s * v, xy[0, 1] + s * u + c * v)
+                   for u, v in ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))]
+        ax.fill(*zip(*corners, strict=True), color=to_srgb(agent.colour), zorder=Z_OBSTACLE,
+                lw=0.5, edgecolor=AGENT_PATH_COLOUR)
+
+
 def _draw_zones(ax: Axes, scene: Scene) -> None:
     for zone in scene.intersections:
         xy = np.asarray(zone.polygon + zone.polygon[:1])
@@ -138,8 +157,9 @@ def plot_scene(
     """Draw a top-down map of ``scene`` on ``ax`` (a new figure when ``None``); return it.
 
     Layers from the bottom: the off-road ground (the axes' background) and patches, the
-    drivable area in its road material, markings, obstacles in their own colours,
-    intersection zones as dashed blue boxes, start poses as arrows. Axes are in metres
+    drivable area in its road material, markings, obstacles in their own colours, moving
+    agents where they wait with their paths dotted in orange, intersection zones as dashed
+    blue boxes, start poses as arrows. Axes are in metres
     with equal aspect; the title is the scene's name. Anything drawn later with a
     zorder above 5 lies on top of the map.
     """
@@ -148,6 +168,7 @@ def plot_scene(
     _draw_ground(ax, scene)
     _draw_markings(ax, scene)
     _draw_obstacles(ax, scene)
+    _draw_agents(ax, scene)
     if show_zones:
         _draw_zones(ax, scene)
     if show_starts:

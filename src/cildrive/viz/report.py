@@ -160,6 +160,15 @@ def metrics_table(report: Mapping[str, Any]) -> list[str]:
         ("steering smoothness", _num(report.get("steering_smoothness"), ".1f", " deg/s")),
         ("mean duration", _num(report["mean_duration_s"], ".1f", " s")),
     ]
+    if report.get("min_agent_clearance_m") is not None:  # a scene with moving agents
+        rows[7:7] = [
+            ("agent collisions", f"{report['agent_collisions']} "
+                                 f"({_per_100(report, 'agent_collisions')} per 100 runs)"),
+            ("stops", f"{report['stops']} (standing {_num(report['mean_time_stopped_s'], '.1f')}"
+                      " s per run on average)"),
+            ("min clearance to agents", _num(report["min_agent_clearance_m"], ".2f", " m")),
+            ("least time to collision", _num(report.get("min_ttc_s"), ".2f", " s")),
+        ]
     return ["| metric | value |", "|---|---|", *[f"| {k} | {v} |" for k, v in rows]]
 
 
