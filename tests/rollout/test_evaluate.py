@@ -116,6 +116,22 @@ def test_the_expert_is_good_on_the_built_in_scenes(scene: str) -> None:
     assert m["timeouts"] == 0
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("scene", ["narrow_track_dynamic", "parking_lot_dynamic"])
+def test_the_expert_yields_on_the_dynamic_scenes(scene: str) -> None:
+    """The issue's bar is 99 of 100 runs without a collision (measured: 100 of 100 on both,
+    docs/expert.md); here 16 of them, with stops made and none of them into an agent."""
+    from cildrive.expert.driver import ExpertDriver
+    from cildrive.rollout.harness import evaluation_sim_config, run_episodes
+
+    results = run_episodes(scene, lambda sc, cfg: ExpertDriver(sc, cfg.vehicle), runs=16,
+                           seed=0, sim_config=evaluation_sim_config(render=False),
+                           progress=False)
+    m = metrics(results)
+    assert m["crashes"] == 0 and m["timeouts"] == 0, [r.crash for r in results if r.crash]
+    assert m["stops"] >= 3 and m["min_agent_clearance_m"] > 0.5
+
+
 # ------------------------------------------------------------------ learned policies
 class FakePredictor:
     """A predictor that steers straight and remembers the images it saw."""
