@@ -210,3 +210,30 @@ def test_the_expert_follows_a_slow_car_ahead() -> None:
                             sim_config=cfg, progress=False, on_step=watch)
     assert result.outcome == "success", result.crash
     assert min(gaps) > 0.5  # never closer than half a metre to its back
+
+
+# ------------------------------------------------------------------------- generator
+def test_generated_scenes_take_agents_that_cross_clear_of_obstacles() -> None:
+    import shapely
+
+    from cildrive.sim.generator import parse_spec
+    from cildrive.sim.scene_io import load_scene
+
+    spec = parse_spec("generated:parking_lot:3:any-materials:agents")
+    assert (spec.any_materials, spec.agents) == (True, True)
+    assert spec.text == "generated:parking_lot:3:any-materials:agents"
+    with pytest.raises(SceneError, match="in that order"):
+        parse_spec("generated:parking_lot:3:agents:any-materials")
+    for kind, seed in (("parking_lot", 1), ("narrow_track", 3)):  # (a lot's aisles, lined
+        scene = load_scene(f"generated:{kind}:{seed}:agents")  # with bays, often have no
+        plain = load_scene(f"generated:{kind}:{seed}")  # clear crossing for a car)
+        assert scene.name == plain.name and scene.obstacles == plain.obstacles
+        kinds = sorted(a.kind.value for a in scene.agents)
+        assert kinds == ["car", "pedestrian", "pedestrian"], kinds
+        blocked = shapely.union_all([o.footprint for o in scene.obstacles])
+        for a in scene.agents:
+            line = shapely.LineString(a.path)
+            assert not line.buffer(0.5 * a.width_m).intersects(blocked), a.id
+            assert line.crosses(scene.drivable.boundary), a.id  # from beside the road
+        again = load_scene(f"generated:{kind}:{seed}:agents")
+        assert scene_to_yaml(again) == scene_to_yaml(scene)

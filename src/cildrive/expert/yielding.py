@@ -72,8 +72,6 @@ class Yielding:
         front_m = veh.length_m - veh.rear_overhang_m  # rear axle to the front bumper
         s_front = progress_m + front_m
         window = _window(path, progress_m - veh.rear_overhang_m, s_front + cfg.look_m)
-        if window is None:
-            return math.inf
         best, who = math.inf, None
         corridor = 0.5 * veh.width_m + cfg.lateral_margin_m
         for j, track in enumerate(agents.tracks):
@@ -111,17 +109,21 @@ class Yielding:
         return math.sqrt(2.0 * cfg.decel_mps2 * room) if room > 0.0 else 0.0
 
 
-def _window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarray]:
     """The path's points (K, 2) and arc lengths (K,) between ``lo_m`` and ``hi_m``."""
     arc = path.arc_m
-    i0 = max(int(np.searchsorted(arc, lo_m)) - 1, 0)
+    i0 = min(max(int(np.searchsorted(arc, lo_m)) - 1, 0), len(arc) - 2)
     i1 = min(int(np.searchsorted(arc, hi_m)) + 1, len(arc) - 1)
-    if i1 <= i0:
-        return None
     # every WINDOW_STEP-th point (the chords of a 1 m step bulge by under 2 cm on the
     # tightest curve, 7 m radius): a quarter of the work of projecting onto every point
     keep = np.unique(np.append(np.arange(i0, i1 + 1, WINDOW_STEP), i1))
-    return path.points[keep], arc[keep]
+    pts, s = path.points[keep], arc[keep]
+    if hi_m > arc[-1]:  # the car's body reaches past the route's end: straight on from it
+        heading = path.points[-1] - path.points[-2]
+        heading = heading / max(float(np.linalg.norm(heading)), 1e-12)
+        pts = np.vstack([pts, path.points[-1] + (hi_m - arc[-1]) * heading])
+        s = np.append(s, hi_m)
+    return pts, s
 
 
 def _project(window: tuple[np.ndarray, np.ndarray], xy: np.ndarray

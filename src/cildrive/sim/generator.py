@@ -8,8 +8,10 @@ same scene.
 **Scene specs.** Wherever a scene is named (``--scene``, ``collect``'s scene list), the
 text ``generated:KIND:SEED`` names the scene :func:`generate_scene` draws, and
 ``generated:KIND:SEED:any-materials`` that scene redressed in a pair of materials drawn
-from the same seed (:func:`cildrive.sim.variants.remix_materials`). :func:`expand_range`
-turns ``KIND:A-B`` (``collect --generated``) into the specs of seeds A to B.
+from the same seed (:func:`cildrive.sim.variants.remix_materials`); a further ``:agents``
+adds pedestrians and a car crossing its roads (:func:`cildrive.sim.variants.add_agents`,
+the same seed). :func:`expand_range` turns ``KIND:A-B`` (``collect --generated``) into
+the specs of seeds A to B.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from cildrive.sim.lot_layout import (
     build_lot,
 )
 from cildrive.sim.scene import GroundMaterial, ObstacleKind, Scene
-from cildrive.sim.variants import remix_materials
+from cildrive.sim.variants import add_agents, remix_materials
 
 log = logging.getLogger(__name__)
 
@@ -216,26 +218,30 @@ def generate_scene(kind: str, seed: int, **options: Any) -> Scene:
 # ------------------------------------------------------------------------------ specs
 GENERATED_PREFIX = "generated:"
 ANY_MATERIALS = "any-materials"
+AGENTS = "agents"
 MAX_RANGE_SCENES = 100_000  # one --generated range at most
 _RANGE = re.compile(r"^(?P<kind>[a-z_]+):(?P<a>\d+)(?:-(?P<b>\d+))?$")
 
 
 @dataclass(frozen=True)
 class GeneratedSpec:
-    """A generated scene by name: ``generated:KIND:SEED[:any-materials]``."""
+    """A generated scene by name: ``generated:KIND:SEED[:any-materials][:agents]``."""
 
     kind: str
     seed: int
     any_materials: bool = False
+    agents: bool = False  # pedestrians and a car crossing its roads (variants.add_agents)
 
     @property
     def text(self) -> str:
         tail = f":{ANY_MATERIALS}" if self.any_materials else ""
+        tail += f":{AGENTS}" if self.agents else ""
         return f"{GENERATED_PREFIX}{self.kind}:{self.seed}{tail}"
 
     def build(self) -> Scene:
         scene = generate_scene(self.kind, self.seed)
-        return remix_materials(scene, self.seed) if self.any_materials else scene
+        scene = remix_materials(scene, self.seed) if self.any_materials else scene
+        return add_agents(scene, self.seed, name=scene.name) if self.agents else scene
 
 
 def is_generated_spec(text: str) -> bool:
@@ -243,10 +249,13 @@ def is_generated_spec(text: str) -> bool:
 
 
 def parse_spec(text: str) -> GeneratedSpec:
-    """The spec ``generated:KIND:SEED[:any-materials]``; SceneError naming it if malformed."""
+    """The spec ``generated:KIND:SEED[:any-materials][:agents]``; SceneError naming it if
+    malformed."""
     parts = text[len(GENERATED_PREFIX):].split(":") if is_generated_spec(text) else []
-    usage = f"expected generated:KIND:SEED or generated:KIND:SEED:{ANY_MATERIALS}"
-    if len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] != ANY_MATERIALS):
+    usage = (f"expected generated:KIND:SEED, optionally followed by :{ANY_MATERIALS} "
+             f"and/or :{AGENTS} in that order")
+    flags = parts[2:]
+    if len(parts) < 2 or flags not in ([], [ANY_MATERIALS], [AGENTS], [ANY_MATERIALS, AGENTS]):
         raise SceneError(f"not a generated-scene spec ({usage})", file=text)
     kind, seed_text = parts[0], parts[1]
     if kind not in KINDS:
@@ -255,7 +264,7 @@ def parse_spec(text: str) -> GeneratedSpec:
     if not seed_text.isdigit():
         raise SceneError(f"the seed must be a non-negative integer, got {seed_text!r} "
                          f"({usage})", file=text)
-    return GeneratedSpec(kind, int(seed_text), len(parts) == 3)
+    return GeneratedSpec(kind, int(seed_text), ANY_MATERIALS in flags, AGENTS in flags)
 
 
 def expand_range(text: str, *, any_materials: bool = False) -> list[GeneratedSpec]:

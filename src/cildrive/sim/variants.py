@@ -10,7 +10,9 @@ deterministic (the same scene and seed give the same scene, byte for byte as YAM
 * :func:`add_obstacles` adds cones, parked cars and pillars standing partly into the roads
   from their edges, placed by a seeded generator so that every one leaves a gap of at least
   ``min_gap_m`` [m] beside it, none stands in or near an intersection zone nor near a
-  start pose, and none comes near another obstacle (so no two narrow the same stretch).
+  start pose, and none comes near another obstacle (so no two narrow the same stretch);
+* :func:`add_agents` adds pedestrians and cars that cross roads at seeded places as the
+  ego car comes near (``generated:KIND:SEED:agents``).
 """
 
 from __future__ import annotations
@@ -24,9 +26,14 @@ from shapely.geometry import Point
 
 from cildrive.sim import measure
 from cildrive.sim.scene import (
+    DEFAULT_AGENT_COLOUR,
+    DEFAULT_AGENT_HEIGHT_M,
+    DEFAULT_AGENT_SIZE_M,
     DEFAULT_COLOUR,
     DEFAULT_HEIGHT_M,
     DEFAULT_SHAPE,
+    Agent,
+    AgentKind,
     GroundMaterial,
     Obstacle,
     ObstacleKind,
@@ -143,3 +150,72 @@ def add_obstacles(scene: Scene, seed: int, *, name: str, per_100m: float = 2.0,
         scene, name=name, obstacles=(*scene.obstacles, *placed),
         description=f"{scene.name} with {k} more obstacles standing into the roads "
                     f"(seed {seed}).")
+
+
+AGENT_SPACING_M = 30.0  # [m] at least between two added agents' crossings
+AGENT_KINDS = (AgentKind.PEDESTRIAN, AgentKind.CAR)
+
+
+def add_agents(scene: Scene, seed: int, *, pedestrians: int = 2, cars: int = 1,
+               name: str | None = None) -> Scene:
+    """``scene`` with up to ``pedestrians`` people and ``cars`` cars crossing its roads.
+
+    Each crosses one road at right angles, from beside it to beyond its other side (its
+    body clear of the road by 1.2 m for pedestrians, 0.5 m for cars, at both ends), once,
+    starting as the ego car comes within 12 to 18 m; pedestrians walk 1.0 to 1.5 m/s, cars
+    drive 1.5 to 2.5 m/s. Places
+    are drawn along roads at least 5.5 m wide, and dropped where the crossing's sweep
+    would meet an obstacle, come within ``ZONE_MARGIN_M`` of an intersection zone or
+    ``START_MARGIN_M`` of a start, or within ``AGENT_SPACING_M`` of another added agent
+    (so fewer may be placed in a small scene). All randomness from
+    ``numpy.random.default_rng(seed)``.
+    """
+    rng = np.random.default_rng(seed)
+    pieces = [z.shape.buffer(ZONE_MARGIN_M) for z in scene.intersections]
+    pieces += [Point(s.pose.x, s.pose.y).buffer(START_MARGIN_M) for s in scene.starts]
+    pieces += [o.footprint.buffer(0.3) for o in scene.obstacles]
+    forbidden = shapely.union_all(pieces) if pieces else shapely.Polygon()
+    places = []
+    for road in sorted(scene.roads, key=lambda r: r.id):
+        if road.width_m < MIN_ROAD_WIDTH_M:
+            continue
+        length = float(measure.arc_length(scene.centerlines[road.id])[-1])
+        places += [(road.id, s) for s in np.arange(6.0, length - 6.0, 3.0)]
+    order = rng.permutation(len(places)) if places else np.zeros(0, np.int64)
+    wanted = [AgentKind.PEDESTRIAN] * pedestrians + [AgentKind.CAR] * cars
+    added: list[Agent] = []
+    taken: list[Point] = []
+    for k in order.tolist():
+        if len(added) == len(wanted):
+            break
+        kind = wanted[len(added)]
+        road_id, s_m = places[k]
+        road = scene.road_by_id[road_id]
+        at, t = measure.point_and_tangent(scene.centerlines[road_id], float(s_m))
+        normal = np.array([-t[1], t[0]]) * (1.0 if rng.random() < 0.5 else -1.0)
+        length_m, width_m = DEFAULT_AGENT_SIZE_M[kind]
+        half = road.width_m / 2.0 + 0.5 * length_m + (1.2 if kind is AgentKind.PEDESTRIAN
+                                                      else 0.5)
+        a, b = at - half * normal, at + half * normal
+        # what its body covers on the way: the path, lengthened by half the body each end
+        reach = half + 0.5 * length_m + 0.3
+        sweep = shapely.LineString([at - reach * normal, at + reach * normal]).buffer(
+            0.5 * width_m + 0.3, cap_style="flat")
+        centre = Point(*at)
+        if sweep.intersects(forbidden) or any(centre.distance(p) < AGENT_SPACING_M
+                                              for p in taken):
+            continue
+        low, high = (1.0, 1.5) if kind is AgentKind.PEDESTRIAN else (1.5, 2.5)
+        added.append(Agent(
+            id=f"{kind.value}_{len(added)}", kind=kind,
+            path=((round(float(a[0]), 3), round(float(a[1]), 3)),
+                  (round(float(b[0]), 3), round(float(b[1]), 3))),
+            speeds_mps=(round(float(rng.uniform(low, high)), 2),),
+            start_within_m=round(float(rng.uniform(12.0, 18.0)), 1),
+            length_m=length_m, width_m=width_m, height_m=DEFAULT_AGENT_HEIGHT_M[kind],
+            colour=DEFAULT_AGENT_COLOUR[kind]))
+        taken.append(centre)
+    return dataclasses.replace(
+        scene, name=name or f"{scene.name}_agents", agents=(*scene.agents, *added),
+        description=f"{scene.description} With {len(added)} agents crossing its roads "
+                    f"(seed {seed}).".strip())
