@@ -49,10 +49,3 @@ def tiny_run(tiny_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Pa
     train([tiny_dataset], load_config("cpu", TINY_SET), out, progress=False,
           say=lambda _line: None)
     return out
-
-
-def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Slow cases first (a stable sort, so each group keeps its order). Under xdist's
-    worksteal the minute-long cases then start early and the quick ones fill the end,
-    instead of one worker running a long case alone while the other has nothing left."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
