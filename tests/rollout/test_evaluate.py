@@ -108,9 +108,11 @@ def test_the_expert_is_good_on_the_built_in_scenes(scene: str) -> None:
     from cildrive.expert.driver import ExpertDriver
     from cildrive.rollout.harness import evaluation_sim_config, run_episodes
 
+    # all 100 cars in one batch: the results do not depend on the batch size
+    # (tests/rollout/test_rollout.py), and 100 at once is about 12 % faster than 16
     results = run_episodes(scene, lambda sc, cfg: ExpertDriver(sc, cfg.vehicle), runs=100,
                            seed=0, sim_config=evaluation_sim_config(render=False),
-                           progress=False)
+                           progress=False, batch_size=100)
     m = metrics(results)
     assert m["crashes"] <= 1, [r.crash for r in results if r.crash]
     assert m["timeouts"] == 0
@@ -126,7 +128,7 @@ def test_the_expert_yields_on_the_dynamic_scenes(scene: str) -> None:
 
     results = run_episodes(scene, lambda sc, cfg: ExpertDriver(sc, cfg.vehicle), runs=16,
                            seed=0, sim_config=evaluation_sim_config(render=False),
-                           progress=False)
+                           progress=False, batch_size=16)
     m = metrics(results)
     assert m["crashes"] == 0 and m["timeouts"] == 0, [r.crash for r in results if r.crash]
     assert m["stops"] >= 3 and m["min_agent_clearance_m"] > 0.5
