@@ -237,3 +237,16 @@ def test_generated_scenes_take_agents_that_cross_clear_of_obstacles() -> None:
             assert line.crosses(scene.drivable.boundary), a.id  # from beside the road
         again = load_scene(f"generated:{kind}:{seed}:agents")
         assert scene_to_yaml(again) == scene_to_yaml(scene)
+
+
+def test_agents_are_bounded_in_number_and_path_length() -> None:
+    doc = scene_to_dict(corridor())
+    doc["agents"] = [{"id": f"p{i}", "kind": "pedestrian", "path": [[0, 0], [1, 0]]}
+                     for i in range(201)]
+    with pytest.raises(SceneError, match=r"^bad\.yaml: agents: has 201 entries, at most 200"):
+        scene_from_dict(doc, file="bad.yaml")
+    doc["agents"] = [{"id": f"p{i}", "kind": "car", "path": [[-3000, 0], [3000, 0]]}
+                     for i in range(2)]
+    with pytest.raises(SceneError, match=r"^bad\.yaml: agents\[1\]\.path: the agents' paths "
+                                         r"add up to more than 10000 m"):
+        scene_from_dict(doc, file="bad.yaml")

@@ -75,6 +75,7 @@ from cildrive.sim.scene import (
 FORMAT_NAME = "cildrive-scene"
 ENDPOINT_TOLERANCE_M = 0.05  # how far a road's geometry may end from its node
 MAX_TOTAL_LENGTH_M = 100_000.0  # the roads' centerlines together, and the markings [m]
+MAX_AGENT_PATHS_M = 10_000.0  # all agents' paths together [m]
 
 NAMED_COLOURS: dict[str, tuple[float, float, float]] = {
     "white": (0.92, 0.92, 0.88),
@@ -246,6 +247,8 @@ def _schema_error_reason(err: jsonschema.ValidationError) -> str:
         else:  # YAML 1.1 reads 1e6 (no dot, unsigned exponent) as text
             return (f"{excerpt(inst)} is not of type 'number' (YAML reads it as text; "
                     f"write it like 1.0e+6)")
+    if err.validator == "maxItems" and isinstance(inst, list) and len(inst) > 3:
+        return f"has {len(inst)} entries, at most {err.validator_value} are allowed"
     if err.validator == "oneOf" and err.path and isinstance(inst, dict) and "from" in inst:
         return "a road needs either 'polyline', or 'segments' together with 'heading'"
     if err.validator == "oneOf" and isinstance(inst, dict) and "node" in inst:
@@ -353,6 +356,12 @@ class _Builder:
         if len(seen_obstacle_ids) != len(obstacles):
             raise self.fail("obstacles", "obstacle ids (given or automatic) must be unique")
         agents = tuple(self.agent(i, a) for i, a in enumerate(raw.get("agents", [])))
+        walked = 0.0
+        for i, agent in enumerate(agents):  # each path is sampled every 5 cm to time it
+            walked += sum(math.dist(p, q) for p, q in itertools.pairwise(agent.path))
+            if walked > MAX_AGENT_PATHS_M:
+                raise self.fail(f"agents[{i}].path", f"the agents' paths add up to more than "
+                                f"{MAX_AGENT_PATHS_M:g} m here, the most a scene may have")
         starts = tuple(
             StartPose(id=s["id"], pose=Pose2D(x=s["pose"][0], y=s["pose"][1], yaw=s["pose"][2]))
             for s in raw.get("starts", [])
