@@ -250,3 +250,23 @@ def test_agents_are_bounded_in_number_and_path_length() -> None:
     with pytest.raises(SceneError, match=r"^bad\.yaml: agents\[1\]\.path: the agents' paths "
                                          r"add up to more than 10000 m"):
         scene_from_dict(doc, file="bad.yaml")
+
+
+@pytest.mark.slow  # builds a parking lot renderer
+def test_the_gymnasium_envs_carry_the_agents() -> None:
+    import gymnasium as gym
+
+    import cildrive  # noqa: F401  (registers the ids)
+
+    env = gym.make("cildrive/ParkingLotDynamic-v0", config={"camera": {"width": 96,
+                                                                      "height": 32}})
+    try:
+        obs, info = env.reset(seed=0)
+        assert obs["image"].shape == (32, 96, 3)
+        assert [a["id"] for a in info["agents"]] == ["walker_west", "walker_east",
+                                                     "backing_car"]
+        for _ in range(3):
+            obs, _, _, _, info = env.step(env.action_space.sample() * 0.0)
+        assert all("started" in a for a in info["agents"])
+    finally:
+        env.close()

@@ -10,6 +10,8 @@ VECTOR_ENTRY_POINT = "cildrive.sim.vector_env:CILDriveVectorEnv"
 ENV_IDS: dict[str, str | None] = {
     "cildrive/NarrowTrack-v0": "narrow_track",
     "cildrive/ParkingLot-v0": "parking_lot",
+    "cildrive/NarrowTrackDynamic-v0": "narrow_track_dynamic",  # with moving agents
+    "cildrive/ParkingLotDynamic-v0": "parking_lot_dynamic",
     "cildrive/Scene-v0": None,  # any scene: gymnasium.make("cildrive/Scene-v0", scene=PATH)
 }
 
