@@ -153,20 +153,8 @@ class CollisionWorld:
         hit = shapely.intersects(polys[veh], agent_polys)
         if not hit.any():
             return
-        veh, ag, agent_polys = veh[hit], ag[hit], agent_polys[hit]
-        overlap = shapely.intersection(polys[veh], agent_polys)
-        order = np.lexsort((ag, -shapely.area(overlap), veh))
-        veh, ag, overlap = veh[order], ag[order], overlap[order]
-        first = np.ones(veh.size, dtype=bool)
-        first[1:] = veh[1:] != veh[:-1]
-        veh, ag, overlap = veh[first], ag[first], overlap[first]
-        where = shapely.centroid(overlap)
-        empty = shapely.is_empty(where)
-        where[empty] = shapely.centroid(polys[veh[empty]])
-        rows = idx[veh]
-        kind[rows] = CrashKind.AGENT
-        index[rows] = ag
-        point[rows] = shapely.get_coordinates(where)
+        _record(polys, idx, veh[hit], ag[hit], agent_polys[hit], CrashKind.AGENT, kind, index,
+                point)
 
     def _edges(
         self, polys: np.ndarray, idx: np.ndarray, kind: np.ndarray, point: np.ndarray
@@ -197,21 +185,29 @@ class CollisionWorld:
         veh, obs = self.tree.query(polys, predicate="intersects")
         if veh.size == 0:
             return
-        overlap = shapely.intersection(polys[veh], self.obstacle_geoms[obs])
-        area = shapely.area(overlap)
-        # Per vehicle, the largest overlap first, then the lowest obstacle index.
-        order = np.lexsort((obs, -area, veh))
-        veh, obs, overlap = veh[order], obs[order], overlap[order]
-        first = np.ones(veh.size, dtype=bool)
-        first[1:] = veh[1:] != veh[:-1]
-        veh, obs, overlap = veh[first], obs[first], overlap[first]
-        where = shapely.centroid(overlap)
-        empty = shapely.is_empty(where)
-        where[empty] = shapely.centroid(polys[veh[empty]])
-        rows = idx[veh]
-        kind[rows] = CrashKind.OBSTACLE
-        obstacle_index[rows] = obs
-        point[rows] = shapely.get_coordinates(where)
+        _record(polys, idx, veh, obs, self.obstacle_geoms[obs], CrashKind.OBSTACLE, kind,
+                obstacle_index, point)
+
+
+def _record(polys: np.ndarray, idx: np.ndarray, veh: np.ndarray, which: np.ndarray,
+            others: np.ndarray, crash: CrashKind, kind: np.ndarray, index: np.ndarray,
+            point: np.ndarray) -> None:
+    """Record the hits of pairs (vehicle ``veh[k]``, obstacle or agent ``which[k]``, whose
+    geometry is ``others[k]``): per vehicle the largest overlap, then the lowest index; the
+    point is that overlap's centroid (the footprint's for a mere touch)."""
+    overlap = shapely.intersection(polys[veh], others)
+    order = np.lexsort((which, -shapely.area(overlap), veh))
+    veh, which, overlap = veh[order], which[order], overlap[order]
+    first = np.ones(veh.size, dtype=bool)
+    first[1:] = veh[1:] != veh[:-1]
+    veh, which, overlap = veh[first], which[first], overlap[first]
+    where = shapely.centroid(overlap)
+    empty = shapely.is_empty(where)
+    where[empty] = shapely.centroid(polys[veh[empty]])
+    rows = idx[veh]
+    kind[rows] = crash
+    index[rows] = which
+    point[rows] = shapely.get_coordinates(where)
 
 
 def _polygons(corners: np.ndarray) -> np.ndarray:
