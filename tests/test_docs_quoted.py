@@ -70,7 +70,8 @@ def test_evaluation_md_quotes_the_runtime_and_evaluation_defaults() -> None:
     assert fields, "the RuntimeConfig fields paragraph"
     quoted = dict(re.findall(r"`(\w+)` \(([0-9.]+)", fields.group(1)))
     assert set(quoted) == {"filter_cutoff_hz", "cruise_speed_kmh", "min_speed_mps",
-                           "steer_at_floor"}
+                           "steer_at_floor", "stop_below_mps"}
+    assert f"`speed_source` (`{rt.speed_source}`" in fields.group(1)
     for key, value in quoted.items():
         assert float(value) == pytest.approx(getattr(rt, key)), key
     assert f"`fc` = {rt.filter_cutoff_hz:g} Hz" in text

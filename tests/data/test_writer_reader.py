@@ -429,6 +429,7 @@ def test_rollout_recorder_writes_runs_in_run_order_whatever_order_they_end(
                    "steer_label_wheel_deg": float(f["steer_label_wheel_deg"][t]),
                    "steer_applied_wheel_deg": float(f["applied_steer_wheel_deg"][t]),
                    "target_speed_mps": float(f["applied_target_speed_mps"][t]),
+                   "target_speed_label_mps": float(f["target_speed_label_mps"][t]),
                    "crashed": bool(f["crashed"][t]), "frame": t, "time_s": float(f["time_s"][t])}
 
     path = tmp_path / "rec.h5"

@@ -48,11 +48,16 @@ def _sim_overrides(args: argparse.Namespace) -> dict[str, Any]:
 
 def _runtime_config(args: argparse.Namespace) -> Any:
     """The policy's RuntimeConfig from the options (None: the defaults)."""
-    if args.filter_cutoff_hz is None:
+    if args.filter_cutoff_hz is None and args.speed_source is None:
         return None
     from cildrive.policy.runtime import RuntimeConfig
 
-    return RuntimeConfig(filter_cutoff_hz=args.filter_cutoff_hz)
+    values: dict[str, Any] = {}
+    if args.filter_cutoff_hz is not None:
+        values["filter_cutoff_hz"] = args.filter_cutoff_hz
+    if args.speed_source is not None:
+        values["speed_source"] = args.speed_source
+    return RuntimeConfig(**values)
 
 
 def _check_driver_choice(args: argparse.Namespace) -> None:
@@ -62,9 +67,11 @@ def _check_driver_choice(args: argparse.Namespace) -> None:
     if args.checkpoint is None and args.decode is not None:
         raise CildriveError(f"{args.command}: --decode applies to a learned policy "
                             f"(--checkpoint)")
-    if args.checkpoint is None and args.filter_cutoff_hz is not None:
-        raise CildriveError(f"{args.command}: --filter-cutoff-hz applies to a learned "
-                            f"policy (--checkpoint)")
+    for flag, value in (("--filter-cutoff-hz", args.filter_cutoff_hz),
+                        ("--speed-source", args.speed_source)):
+        if args.checkpoint is None and value is not None:
+            raise CildriveError(f"{args.command}: {flag} applies to a learned policy "
+                                f"(--checkpoint)")
 
 
 def _evaluation_config(args: argparse.Namespace) -> Any:
@@ -77,7 +84,8 @@ def _evaluation_config(args: argparse.Namespace) -> Any:
         ("sim.start_lateral_noise_m", args.start_lateral_noise),
         ("sim.start_yaw_noise_rad", args.start_yaw_noise),
         ("sim.start_mode", args.starts), ("sim.min_route_intersections", args.min_intersections),
-        ("runtime.filter_cutoff_hz", args.filter_cutoff_hz)])
+        ("runtime.filter_cutoff_hz", args.filter_cutoff_hz),
+        ("runtime.speed_source", args.speed_source)])
     return load_settings(EvaluationConfig, args.config, [*args.overrides, *flags])
 
 
@@ -135,6 +143,10 @@ def _driver_options(q: argparse.ArgumentParser) -> None:
     q.add_argument("--scene", required=True, help="built-in name or scene YAML path")
     q.add_argument("--filter-cutoff-hz", type=float, default=None, metavar="HZ",
                    help="the policy's steering low-pass cut-off (default 4; 0: no filter)")
+    q.add_argument("--speed-source", choices=("auto", "rule", "learned"), default=None,
+                   help="the policy's target speed: its own prediction where the checkpoint "
+                        "has a target-speed head (auto, the default; learned: require "
+                        "one) or the paper's steering rule (rule)")
     q.add_argument("--decode", choices=("argmax", "expectation"), default=None,
                    help="how steering classes become an angle (default: the checkpoint's)")
     q.add_argument("--device", default="cpu", help="where the policy runs (cpu, cuda, ...)")

@@ -15,6 +15,7 @@ model:
   decode: argmax
   speed_input: false
   speed_head: false
+  target_speed: false
 optim:
   lr: 2.0e-3
   weight_decay: 0.0
@@ -25,6 +26,7 @@ optim:
   grad_clip: 5.0
   label_smoothing: 0.0
   speed_loss_weight: 0.0
+  target_speed_loss_weight: 1.0
 data:
   val_fraction: 0.05
   balance: sqrt

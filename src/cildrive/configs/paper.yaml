@@ -16,6 +16,7 @@ model:
   decode: argmax
   speed_input: false
   speed_head: false
+  target_speed: false
 optim:
   lr: 1.0e-5
   weight_decay: 0.0
@@ -26,6 +27,7 @@ optim:
   grad_clip: null
   label_smoothing: 0.0
   speed_loss_weight: 0.0
+  target_speed_loss_weight: 1.0
 data:
   val_fraction: 0.1
   balance: none

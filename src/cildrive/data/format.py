@@ -45,6 +45,7 @@ class Field:
     unit: str
     doc: str
     shape: tuple[int, ...] = ()  # per frame; the image's is filled in from the file
+    added: bool = False  # added after the first files: a file may lack it (see ADDED_FIELDS)
 
 
 FRAME_FIELDS: tuple[Field, ...] = (
@@ -61,6 +62,9 @@ FRAME_FIELDS: tuple[Field, ...] = (
     Field("applied_steer_wheel_deg", "float32", "deg",
           "steering-wheel command the vehicle executed (after noise injection)"),
     Field("applied_target_speed_mps", "float32", "m/s", "target speed the vehicle executed"),
+    Field("target_speed_label_mps", "float32", "m/s",
+          "the expert's clean target speed: its speed rule, capped where it yields to a "
+          "moving agent", added=True),
     Field("crashed", "uint8", "0/1", "1 on the frame a collision was detected"),
     Field("episode_index", "int32", "1", "row of this frame's episode in `episodes`"),
     Field("frame_index", "int32", "1", "frame number within the episode, from 0"),
@@ -70,6 +74,9 @@ FIELD_BY_NAME: dict[str, Field] = {f.name: f for f in FRAME_FIELDS}
 # what a caller hands the writer; the rest the writer derives
 DERIVED_FIELDS = ("steer_label_norm", "episode_index", "frame_index")
 INPUT_FIELDS = tuple(f.name for f in FRAME_FIELDS if f.name not in DERIVED_FIELDS)
+# Fields added after files of this schema version were first written. Older readers
+# ignore them; this reader opens a file without them and refuses only a request for one.
+ADDED_FIELDS = frozenset(f.name for f in FRAME_FIELDS if f.added)
 
 EPISODE_DTYPE = np.dtype([
     ("start", "<i8"),  # global index of the episode's first frame
@@ -110,6 +117,8 @@ def value_problem(name: str, values: np.ndarray) -> tuple[np.ndarray, str] | Non
     elif name == "steer_label_wheel_deg":
         bad = np.abs(v.astype(np.float64)) > STEER_NORM_WHEEL_DEG * (1.0 + NORM_TOLERANCE)
         why = f"is beyond full lock (+-{STEER_NORM_WHEEL_DEG:g} deg)"
+    elif name == "target_speed_label_mps":
+        bad, why = v < 0, "is a negative target speed"
     elif name == "steer_label_norm":
         bad, why = np.abs(v.astype(np.float64)) > 1.0 + NORM_TOLERANCE, "is beyond +-1"
     else:

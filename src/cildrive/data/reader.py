@@ -32,6 +32,7 @@ import numpy as np
 from cildrive.core.errors import DatasetError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.format import (
+    ADDED_FIELDS,
     EPISODE_DTYPE,
     FIELD_BY_NAME,
     FORMAT_NAME,
@@ -321,8 +322,12 @@ class Dataset:
         self.attrs: dict[str, Any] = _json_object(f, "file_json", file)
         self.image_shape, self.purpose_order = _checked_file_attrs(self.attrs, file)
         extents = {}
+        self.missing_fields: frozenset[str] = frozenset(
+            n for n in ADDED_FIELDS if f"frames/{n}" not in f)
         for fld in FRAME_FIELDS:
             key = f"frames/{fld.name}"
+            if fld.name in self.missing_fields:
+                continue  # written before the field was added
             if key not in f:
                 raise DatasetError("missing dataset", file=file, key=key)
             ds = f[key]
@@ -467,6 +472,7 @@ class Dataset:
 
     def field(self, name: str) -> np.ndarray:
         """One field over every committed frame (the image field loads every image)."""
+        self.require(name)
         return self._column(name, slice(0, self.num_frames))
 
     def _column(self, name: str, sel: slice) -> np.ndarray:
@@ -494,11 +500,26 @@ class Dataset:
                            f"{what}", file=str(self.path), key=f"frames/{name}")
 
     def _fields(self, fields: Sequence[str] | None) -> list[str]:
-        names = list(fields) if fields is not None else [f.name for f in FRAME_FIELDS]
+        if fields is None:
+            return [f.name for f in FRAME_FIELDS if f.name not in self.missing_fields]
+        names = list(fields)
         for n in names:
             if n not in FIELD_BY_NAME:
                 raise DatasetError(f"unknown field {n!r}", file=str(self.path), key="frames")
+            self.require(n)
         return names
+
+    def has_field(self, name: str) -> bool:
+        """Whether the file holds field ``name`` (files written before a field was added
+        lack it: :data:`~cildrive.data.format.ADDED_FIELDS`)."""
+        return name in FIELD_BY_NAME and name not in self.missing_fields
+
+    def require(self, name: str) -> None:
+        """Refuse, with one clear message, a field this file was written without."""
+        if name in self.missing_fields:
+            raise DatasetError("the file has no such field: it was written by a cildrive "
+                               "from before the field was added; collect it again to get "
+                               "it", file=str(self.path), key=f"frames/{name}")
 
     def frame(self, index: int, fields: Sequence[str] | None = None) -> dict[str, Any]:
         """One frame by its global index: the image array and the scalar fields."""

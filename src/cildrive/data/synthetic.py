@@ -82,6 +82,7 @@ def synthetic_episode(run_id: int, length: int, image_shape: Sequence[int] = (12
         "applied_steer_wheel_deg": np.clip(steer + rng.normal(0, 30, length),
                                            -FULL_LOCK_WHEEL_DEG, FULL_LOCK_WHEEL_DEG),
         "applied_target_speed_mps": np.full(length, 15 / 3.6),
+        "target_speed_label_mps": np.clip(15 / 3.6 - np.abs(steer) / 200.0, 0.0, None),
         "crashed": (t == length - 1) & (run_id % 3 == 1),
         "time_s": t / FRAME_RATE_HZ,
     }

@@ -473,6 +473,11 @@ class DatasetWriter:
     def _copy_from(self, src: Dataset, episodes: Iterable[int], *,
                    scenes_first: bool = False) -> None:
         """Append episodes of another dataset, copying compressed image chunks as they are."""
+        if src.missing_fields:
+            names = ", ".join(f"frames/{n}" for n in sorted(src.missing_fields))
+            raise DatasetError(f"cannot copy (resume or merge) its episodes: it was written "
+                               f"by an older cildrive, without {names}; collect it again",
+                               file=str(src.path), key=f"frames/{min(src.missing_fields)}")
         if scenes_first:
             for i in range(src.num_scenes):
                 self.add_scene((src.scene_names[i], src.scene_yaml(i)))
@@ -562,7 +567,8 @@ class RolloutRecorder:
             purpose=step["purpose"], speed_mps=step["speed_mps"], pose_x_m=pose[0],
             pose_y_m=pose[1], pose_yaw_rad=pose[2],
             applied_steer_wheel_deg=step["steer_applied_wheel_deg"],
-            applied_target_speed_mps=step["target_speed_mps"], crashed=step["crashed"],
+            applied_target_speed_mps=step["target_speed_mps"],
+            target_speed_label_mps=step["target_speed_label_mps"], crashed=step["crashed"],
             time_s=step["time_s"])
 
     def on_episode_end(self, run_id: int, result: Any) -> None:

@@ -47,6 +47,7 @@ class ModelConfig:
     decode: Decode = Decode.ARGMAX
     speed_input: bool = False  # CILRS: the measured speed joins the image features
     speed_head: bool = False  # CILRS: a head predicts the speed from the image features
+    target_speed: bool = False  # each branch also predicts the target speed [m/s]
 
     def __post_init__(self) -> None:
         _check(bool(self.backbone), "model.backbone", "must name a timm model")

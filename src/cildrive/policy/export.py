@@ -13,6 +13,9 @@ model is the network of the checkpoint with its branch selection built in:
 * input ``speed``: float32 (B,) [m/s], only for models trained with ``model.speed_input``.
 * output ``probs``: float32 (B, n), the softmax of each sample's own branch over the ``n``
   steering classes (centres in the metadata, full right to full left).
+* output ``target_speed``: float32 (B,) [m/s], each sample's own branch's target speed
+  (clipped at 0), only for models trained with ``model.target_speed``; checked against
+  PyTorch within :data:`SPEED_TOLERANCE_MPS`.
 
 Every branch is computed and the wanted one gathered (``BranchedPolicy.forward_all``), so
 no shape depends on the data; the batch axis is dynamic. The model's ``metadata_props``
@@ -52,6 +55,7 @@ from cildrive.policy.network import BranchedPolicy
 DEFAULT_OPSET = 17
 MIN_OPSET = 13  # Softmax over one axis (not a flattened 2-D view) from opset 13 on
 PROB_TOLERANCE = 1e-4  # max |onnxruntime - PyTorch| of a probability, fp32
+SPEED_TOLERANCE_MPS = 1e-3  # max |onnxruntime - PyTorch| of a target speed [m/s], fp32
 PARITY_BATCH = 8
 PARITY_SEED = 0
 ONNX_FORMAT = "cildrive-onnx-policy"
@@ -75,11 +79,16 @@ class OnnxPolicy(nn.Module):
         self.register_buffer("branch_of_purpose", branch_of_purpose.to(torch.int64))
 
     def forward(self, image: torch.Tensor, purpose: torch.Tensor,
-                speed: torch.Tensor | None = None) -> torch.Tensor:
-        logits = self.model.forward_all(image, speed)  # (B, branches, n)
+                speed: torch.Tensor | None = None
+                ) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
+        logits, targets = self.model.forward_all_outputs(image, speed)  # (B, branches, n)
         branch = self.branch_of_purpose[purpose]
         picked = logits.gather(1, branch.view(-1, 1, 1).expand(-1, 1, logits.shape[-1]))
-        return torch.softmax(picked[:, 0].float(), dim=-1)
+        probs = torch.softmax(picked[:, 0].float(), dim=-1)
+        if targets is None:
+            return probs
+        target = targets.gather(1, branch.view(-1, 1))[:, 0].float().clamp(min=0.0)
+        return probs, target
 
 
 def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike[str], *,
@@ -106,15 +115,16 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
     wrapper = OnnxPolicy(model.float(), branch_index(ck)).eval()
     speed_input = cfg.speed_input
     names = ["image", "purpose", *(["speed"] if speed_input else [])]
+    outputs = ["probs", *(["target_speed"] if cfg.target_speed else [])]
     h, w = cfg.input_height, cfg.input_width
     sample = _inputs(2, h, w, speed_input, seed=PARITY_SEED + 1)
 
     out.parent.mkdir(parents=True, exist_ok=True)
     # moved into place only once the model has passed its checks; removed otherwise
     with atomic_path(out) as tmp:
-        _export(wrapper, sample, tmp, names, opset, file)
+        _export(wrapper, sample, tmp, names, outputs, opset, file)
         proto = onnx.load(str(tmp))
-        meta = _metadata(ck, cfg, bins, names)
+        meta = _metadata(ck, cfg, bins, names, outputs)
         for key, value in meta.items():
             entry = proto.metadata_props.add()
             entry.key, entry.value = key, value
@@ -123,29 +133,39 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
         info: dict[str, Any] = {"path": str(out), "opset": opset, "checked": False,
                                 "max_abs_prob_diff": None, "argmax_agreement": None,
                                 "tolerance": PROB_TOLERANCE}
+        if cfg.target_speed:
+            info["max_abs_speed_diff_mps"] = None
         if check:
-            diff, agree = _parity(wrapper, tmp, h, w, speed_input)
+            diff, agree, speed_diff = _parity(wrapper, tmp, h, w, speed_input, outputs)
             info.update(checked=True, max_abs_prob_diff=diff, argmax_agreement=agree)
+            if speed_diff is not None:
+                info["max_abs_speed_diff_mps"] = speed_diff
             if not (diff <= PROB_TOLERANCE and agree == 1.0):
                 raise CheckpointError(f"the ONNX model disagrees with PyTorch: max |prob "
                                       f"diff| {diff:.2e} (tolerance {PROB_TOLERANCE:.0e}), "
                                       f"argmax agreement {100 * agree:.1f} %; nothing "
                                       f"written", file=file)
+            if speed_diff is not None and not speed_diff <= SPEED_TOLERANCE_MPS:
+                raise CheckpointError(f"the ONNX model's target speeds disagree with "
+                                      f"PyTorch's by up to {speed_diff:.2e} m/s (tolerance "
+                                      f"{SPEED_TOLERANCE_MPS:.0e}); nothing written",
+                                      file=file)
+    shapes = {"probs": ["batch", bins.num_classes], "target_speed": ["batch"]}
     info.update(inputs={n: _shape(n, h, w) for n in names},
-                outputs={"probs": ["batch", bins.num_classes]}, bytes=out.stat().st_size,
+                outputs={n: shapes[n] for n in outputs}, bytes=out.stat().st_size,
                 metadata=meta)
     return info
 
 
 def _export(wrapper: OnnxPolicy, sample: tuple[torch.Tensor, ...], tmp: Path,
-            names: list[str], opset: int, file: str) -> None:
-    axes = {n: {0: "batch"} for n in [*names, "probs"]}
+            names: list[str], outputs: list[str], opset: int, file: str) -> None:
+    axes = {n: {0: "batch"} for n in [*names, *outputs]}
     try:
         with warnings.catch_warnings(), torch.no_grad():
             # the TorchScript exporter is deprecated upstream, and says so at every call
             warnings.simplefilter("ignore", DeprecationWarning)
             torch.onnx.export(wrapper, sample, str(tmp), input_names=names,
-                              output_names=["probs"], dynamic_axes=axes,
+                              output_names=outputs, dynamic_axes=axes,
                               opset_version=opset, do_constant_folding=True, dynamo=False)
     except Exception as exc:  # the exporter raises many kinds
         raise CheckpointError(f"cannot export to ONNX opset {opset}: "
@@ -167,21 +187,25 @@ def _inputs(n: int, h: int, w: int, speed_input: bool, *, seed: int
     return (image, purpose, speed) if speed_input else (image, purpose)
 
 
-def _parity(wrapper: OnnxPolicy, path: Path, h: int, w: int,
-            speed_input: bool) -> tuple[float, float]:
-    """(max |prob diff|, argmax agreement) of onnxruntime against PyTorch."""
+def _parity(wrapper: OnnxPolicy, path: Path, h: int, w: int, speed_input: bool,
+            outputs: list[str]) -> tuple[float, float, float | None]:
+    """(max |prob diff|, argmax agreement, max |target speed diff| or None) of
+    onnxruntime against PyTorch."""
     batch = _inputs(PARITY_BATCH, h, w, speed_input, seed=PARITY_SEED)
     with torch.no_grad():
-        ref = wrapper(*batch).numpy()
+        res = wrapper(*batch)
+    refs = [t.numpy() for t in (res if isinstance(res, tuple) else (res,))]
     session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
     feed = {i.name: t.numpy() for i, t in zip(session.get_inputs(), batch, strict=True)}
-    got = session.run(["probs"], feed)[0]
-    diff = float(np.abs(got - ref).max())
-    agree = float(np.mean(got.argmax(-1) == ref.argmax(-1)))
-    return diff, agree
+    got = session.run(outputs, feed)
+    diff = float(np.abs(got[0] - refs[0]).max())
+    agree = float(np.mean(got[0].argmax(-1) == refs[0].argmax(-1)))
+    speed = float(np.abs(got[1] - refs[1]).max()) if len(outputs) > 1 else None
+    return diff, agree, speed
 
 
-def _metadata(ck: dict[str, Any], cfg: Any, bins: Any, names: list[str]) -> dict[str, str]:
+def _metadata(ck: dict[str, Any], cfg: Any, bins: Any, names: list[str],
+              outputs: list[str]) -> dict[str, str]:
     m = cfg
     values: dict[str, Any] = {
         "cildrive.format": ONNX_FORMAT, "cildrive.format_version": ONNX_FORMAT_VERSION,
@@ -194,7 +218,7 @@ def _metadata(ck: dict[str, Any], cfg: Any, bins: Any, names: list[str]) -> dict
         "steering_centers_deg": [float(c) for c in bins.centers_deg],
         "purpose_order": list(ck["purpose_order"]),
         "branch_of_purpose": {k: int(v) for k, v in ck["branch_of_purpose"].items()},
-        "inputs": names, "outputs": ["probs"],
+        "inputs": names, "outputs": outputs,
     }
     assert tuple(values) == METADATA_KEYS
     return {k: str(v) if k in _TEXT_KEYS else json.dumps(v) for k, v in values.items()}

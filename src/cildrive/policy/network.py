@@ -17,6 +17,10 @@ normalises them itself, so an exported model takes the same input.
 
 Optional CILRS extras (off in the paper's config): ``speed_input`` feeds the measured
 speed into each head; ``speed_head`` predicts the speed from the image features.
+``target_speed`` gives every branch a second output beside its steering classes: the
+speed the car should drive at [m/s] (a 64-unit regression head on the branch's dropped-out
+features), trained from the expert's ``target_speed_label_mps``, so a policy can slow down
+and stop for moving agents instead of driving at the paper's fixed rule.
 """
 
 from __future__ import annotations
@@ -95,21 +99,34 @@ def _load_backbone_weights(model: nn.Module, path: Path) -> None:
 
 
 class Head(nn.Module):
-    """Dropout, then a linear layer to the steering classes (logits)."""
+    """Dropout, then a linear layer to the steering classes (logits); with ``target_speed``
+    also a small regression head to the branch's target speed."""
 
     speed: nn.Module | None
+    target: nn.Module | None
 
-    def __init__(self, features: int, num_classes: int, dropout: float, speed_input: bool):
+    def __init__(self, features: int, num_classes: int, dropout: float, speed_input: bool,
+                 target_speed: bool = False):
         super().__init__()
         self.speed = nn.Sequential(nn.Linear(1, 64), nn.ReLU()) if speed_input else None
         self.dropout = nn.Dropout(dropout)
-        self.fc = nn.Linear(features + (64 if speed_input else 0), num_classes)
+        width = features + (64 if speed_input else 0)
+        self.fc = nn.Linear(width, num_classes)
+        self.target = (nn.Sequential(nn.Linear(width, 64), nn.ReLU(), nn.Linear(64, 1))
+                       if target_speed else None)
 
-    def forward(self, feats: torch.Tensor, speed: torch.Tensor | None) -> torch.Tensor:
+    def outputs(self, feats: torch.Tensor, speed: torch.Tensor | None
+                ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(logits (B, n), target speed (B,) [m/s] or None without a target head)."""
         if self.speed is not None:
             assert speed is not None, "speed_input needs the speed"
             feats = torch.cat([feats, self.speed(speed[:, None] / SPEED_SCALE_MPS)], dim=1)
-        return self.fc(self.dropout(feats))
+        x = self.dropout(feats)
+        target = self.target(x)[:, 0] * SPEED_SCALE_MPS if self.target is not None else None
+        return self.fc(x), target
+
+    def forward(self, feats: torch.Tensor, speed: torch.Tensor | None) -> torch.Tensor:
+        return self.outputs(feats, speed)[0]
 
 
 class _Network(nn.Module):
@@ -128,9 +145,15 @@ class _Network(nn.Module):
             features = int(self.backbone(dummy).shape[-1])
             self.backbone.train()
         self.heads = nn.ModuleList(Head(features, cfg.num_classes, cfg.dropout,
-                                        cfg.speed_input) for _ in range(heads))
+                                        cfg.speed_input, cfg.target_speed)
+                                   for _ in range(heads))
         self.speed_head = (nn.Sequential(nn.Linear(features, 64), nn.ReLU(), nn.Linear(64, 1))
                            if cfg.speed_head else None)
+
+    @property
+    def head_list(self) -> list[Head]:
+        """The heads, typed (nn.ModuleList items are untyped)."""
+        return cast("list[Head]", list(self.heads))
 
 
 class BranchedPolicy(nn.Module):
@@ -165,7 +188,8 @@ class BranchedPolicy(nn.Module):
 
     def forward(self, image: torch.Tensor, branch: torch.Tensor,
                 speed: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
-        """``logits`` (B, n) of each sample's own branch, and ``speed`` (B,) with a speed head.
+        """``logits`` (B, n) of each sample's own branch; ``speed`` (B,) with a speed head;
+        ``target_speed`` (B,) [m/s] of each sample's own branch with a target-speed head.
 
         ``branch`` (B,) int64 holds branch indices (:data:`BRANCH_OF_PURPOSE`).
         """
@@ -173,9 +197,13 @@ class BranchedPolicy(nn.Module):
         if self.cfg.branching == Branching.HEADS:
             net = self.networks[0]
             feats = net.backbone(x)
-            out = torch.stack([h(feats, speed) for h in net.heads], dim=1)  # (B, 4, n)
+            outs = [h.outputs(feats, speed) for h in net.head_list]
+            out = torch.stack([o[0] for o in outs], dim=1)  # (B, 4, n)
             logits = out.gather(1, branch.view(-1, 1, 1).expand(-1, 1, out.shape[-1]))[:, 0]
             result = {"logits": logits}
+            if self.cfg.target_speed:
+                targets = torch.stack([cast("torch.Tensor", o[1]) for o in outs], dim=1)
+                result["target_speed"] = targets.gather(1, branch.view(-1, 1))[:, 0]
             if net.speed_head is not None:
                 result["speed"] = net.speed_head(feats)[:, 0] * SPEED_SCALE_MPS
             return result
@@ -186,31 +214,47 @@ class BranchedPolicy(nn.Module):
         # Each network sees only its own samples: four backbones cost no more than one.
         logits = x.new_zeros((x.shape[0], self.cfg.num_classes))
         pred_speed = x.new_zeros((x.shape[0],)) if self.cfg.speed_head else None
+        target = x.new_zeros((x.shape[0],)) if self.cfg.target_speed else None
         for b, net in enumerate(self.networks):
             idx = torch.nonzero(branch == b, as_tuple=True)[0]
             if idx.numel() == 0:
                 continue
             feats = net.backbone(x[idx])
             sp = speed[idx] if speed is not None else None
-            logits = logits.index_put((idx,), net.heads[0](feats, sp).to(logits.dtype))
+            lg, tg = net.head_list[0].outputs(feats, sp)
+            logits = logits.index_put((idx,), lg.to(logits.dtype))
+            if target is not None and tg is not None:
+                target = target.index_put((idx,), tg.to(target.dtype))
             if pred_speed is not None and net.speed_head is not None:
                 pred_speed = pred_speed.index_put(
                     (idx,), (net.speed_head(feats)[:, 0] * SPEED_SCALE_MPS).to(x.dtype))
         result = {"logits": logits}
         if pred_speed is not None:
             result["speed"] = pred_speed
+        if target is not None:
+            result["target_speed"] = target
         return result
 
     def forward_all(self, image: torch.Tensor,
                     speed: torch.Tensor | None = None) -> torch.Tensor:
         """Logits of every branch (B, 4, n): for export, where shapes must not depend on data."""
+        return self.forward_all_outputs(image, speed)[0]
+
+    def forward_all_outputs(self, image: torch.Tensor, speed: torch.Tensor | None = None
+                            ) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """Logits (B, 4, n) and, with a target-speed head, target speeds (B, 4) [m/s] of
+        every branch."""
         x = self.normalize(image)
         if self.cfg.branching == Branching.HEADS:
             net = self.networks[0]
             feats = net.backbone(x)
-            return torch.stack([h(feats, speed) for h in net.heads], dim=1)
-        return torch.stack([net.heads[0](net.backbone(x), speed) for net in self.networks],
-                           dim=1)
+            outs = [h.outputs(feats, speed) for h in net.head_list]
+        else:
+            outs = [net.head_list[0].outputs(net.backbone(x), speed) for net in self.networks]
+        logits = torch.stack([o[0] for o in outs], dim=1)
+        if not self.cfg.target_speed:
+            return logits, None
+        return logits, torch.stack([cast("torch.Tensor", o[1]) for o in outs], dim=1)
 
     def branch_parameters(self, branch: int) -> list[nn.Parameter]:
         """The parameters that belong to branch ``branch`` alone (its head, its network)."""

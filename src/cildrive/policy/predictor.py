@@ -5,6 +5,8 @@ images exactly as training did (:func:`~cildrive.policy.preprocess.resize_images
 each sample through its purpose's branch and decodes the steering class distribution
 into a steering-wheel angle by the config's ``model.decode`` (argmax or expectation).
 It reads nothing but the image, the purpose and (for ``speed_input`` models) the speed.
+A checkpoint trained with ``model.target_speed`` also predicts the target speed of each
+sample's branch (:meth:`Predictor.predict_controls`).
 """
 
 from __future__ import annotations
@@ -53,12 +55,23 @@ class Predictor:
             "input_hw": list(self.input_hw),
             "precision": str(self.dtype or torch.float32).removeprefix("torch."),
             "val_top1": metrics.get("val_top1"), "code_version": ck.get("code_version"),
+            "target_speed": self.model_config.target_speed,
         }
+
+    @property
+    def has_target_speed(self) -> bool:
+        """Whether the checkpoint predicts a target speed beside the steering."""
+        return bool(self.model_config.target_speed)
 
     @torch.inference_mode()
     def logits(self, images: np.ndarray, purposes: np.ndarray,
                speeds_mps: np.ndarray | None = None) -> torch.Tensor:
         """(N, n) logits of each sample's own branch."""
+        return self._outputs(images, purposes, speeds_mps)["logits"].float()
+
+    @torch.inference_mode()
+    def _outputs(self, images: np.ndarray, purposes: np.ndarray,
+                 speeds_mps: np.ndarray | None) -> dict[str, torch.Tensor]:
         x = resize_images(images, *self.input_hw).to(self.device)
         p = torch.as_tensor(np.asarray(purposes, dtype=np.int64).reshape(-1),
                             device=self.device)
@@ -67,15 +80,26 @@ class Predictor:
             speed = torch.as_tensor(np.asarray(speeds_mps, dtype=np.float32).reshape(-1),
                                     device=self.device)
         with autocast(self.device, self.dtype):
-            return self.model(x, self.branch_of[p], speed)["logits"].float()
+            return self.model(x, self.branch_of[p], speed)
 
     def predict(self, images: np.ndarray, purposes: np.ndarray,
                 speeds_mps: np.ndarray | None = None) -> np.ndarray:
         """(N,) steering-wheel angles [deg], positive left, for (N, H, W, 3) uint8 images."""
+        return self.predict_controls(images, purposes, speeds_mps)[0]
+
+    def predict_controls(self, images: np.ndarray, purposes: np.ndarray,
+                         speeds_mps: np.ndarray | None = None
+                         ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(N,) steering-wheel angles [deg] and, for a checkpoint with a target-speed
+        head, (N,) target speeds [m/s, >= 0] from one forward pass (``None`` without)."""
         if len(images) == 0:
-            return np.zeros(0)
-        logits = self.logits(images, purposes, speeds_mps)
-        return self.bins.decode(logits, self.decode).cpu().numpy().astype(np.float64)
+            return np.zeros(0), (np.zeros(0) if self.has_target_speed else None)
+        out = self._outputs(images, purposes, speeds_mps)
+        angles = self.bins.decode(out["logits"].float(), self.decode).cpu().numpy()
+        target = out.get("target_speed")
+        speeds = (np.maximum(target.float().cpu().numpy().astype(np.float64), 0.0)
+                  if target is not None else None)
+        return angles.astype(np.float64), speeds
 
 
 def load_predictor(path: str | os.PathLike[str], *, device: str = "cpu",

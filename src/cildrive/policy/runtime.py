@@ -22,6 +22,12 @@ and ``plan`` the harness offers are ignored; both may be ``None``). Then:
    lowered in proportion to |filtered steering| down to ``min_speed_mps`` at
    ``steer_at_floor`` (:class:`cildrive.expert.speed.SpeedRule`). The vehicle's own PI
    controller holds that speed.
+4. A checkpoint trained with a target-speed head (``model.target_speed``) predicts the
+   speed itself, and with ``speed_source`` ``auto`` (the default) or ``learned`` the car
+   follows it: the predicted speed, never above the rule's speed for the filtered
+   steering (so a curve is still taken slowly), and 0 below ``stop_below_mps`` (a clear
+   stop, not a crawl into a pedestrian). ``rule`` keeps the paper's rule for any
+   checkpoint; ``learned`` refuses a checkpoint without the head.
 
 This module imports nothing from :mod:`cildrive.sim`.
 """
@@ -53,6 +59,12 @@ class Predictor(Protocol):
         """(N, H, W, 3) uint8, (N,) int, (N,) [m/s] -> (N,) steering-wheel angle [deg]."""
         ...
 
+    # A predictor with a target-speed head also has ``has_target_speed = True`` and
+    # ``predict_controls(images, purposes, speeds) -> (angles, target speeds [m/s])``.
+
+
+SPEED_SOURCES = ("auto", "rule", "learned")
+
 
 @dataclass(frozen=True, kw_only=True)
 class RuntimeConfig:
@@ -62,8 +74,15 @@ class RuntimeConfig:
     cruise_speed_kmh: float = 15.0  # the paper's target speed when driving straight
     min_speed_mps: float = 1.5  # the floor of the speed rule
     steer_at_floor: float = 1.0  # |normalised steering| where the floor is reached
+    speed_source: str = "auto"  # auto: learned when the checkpoint has it; rule; learned
+    stop_below_mps: float = 0.5  # learned targets under this [m/s] become a stop
 
     def __post_init__(self) -> None:
+        if self.speed_source not in SPEED_SOURCES:
+            raise ConfigError(f"runtime.speed_source: must be one of "
+                              f"{', '.join(SPEED_SOURCES)}, got {self.speed_source!r}")
+        non_negative(finite(self.stop_below_mps, "runtime.stop_below_mps"),
+                     "runtime.stop_below_mps")
         if self.filter_cutoff_hz is not None:
             non_negative(self.filter_cutoff_hz, "runtime.filter_cutoff_hz")
         for key in ("cruise_speed_kmh", "min_speed_mps", "steer_at_floor"):
@@ -135,8 +154,20 @@ class PolicyDriver:
         self.max_steer_wheel_deg = float(max_steer_wheel_deg)
         self.filter = LowPassFilter(self.config.filter_cutoff_hz, self.control_dt_s)
         self.speed_rule = self.config.speed_rule()
+        has_head = bool(getattr(predictor, "has_target_speed", False))
+        if self.config.speed_source == "learned" and not has_head:
+            raise ConfigError("runtime.speed_source: 'learned' needs a checkpoint trained "
+                              "with model.target_speed; this one has no target-speed head")
+        self._controls: Any = (getattr(predictor, "predict_controls", None)
+                               if has_head and self.config.speed_source != "rule" else None)
         self.last_predicted_wheel_deg = np.zeros(0)
         self.last_command_wheel_deg = np.zeros(0)
+        self.last_predicted_speed_mps: np.ndarray | None = None
+
+    @property
+    def learned_speed(self) -> bool:
+        """Whether the car follows the checkpoint's predicted speed (else the rule's)."""
+        return self._controls is not None
 
     def reset(self, slot: int, plan: Any = None, rng: np.random.Generator | None = None) -> None:
         """A new episode in ``slot``: its filter starts at 0 (``plan``, ``rng`` unused)."""
@@ -155,8 +186,13 @@ class PolicyDriver:
                               f"images (H x W); the policy expects {hw[0]}x{hw[1]}")
         purposes = np.asarray(obs["purpose"]).reshape(n).astype(np.int64)
         speeds = np.asarray(obs["speed"], dtype=np.float64).reshape(n)
-        raw = np.asarray(self.predictor.predict(images, purposes, speeds),
-                         dtype=np.float64).reshape(-1)
+        learned: np.ndarray | None = None
+        if self._controls is not None:
+            angles, learned = self._controls(images, purposes, speeds)
+            raw = np.asarray(angles, dtype=np.float64).reshape(-1)
+        else:
+            raw = np.asarray(self.predictor.predict(images, purposes, speeds),
+                             dtype=np.float64).reshape(-1)
         if raw.size != n:
             raise ConfigError(f"runtime: the predictor must return {n} angles, got {raw.size}")
         all_finite(raw, "runtime: the predictor's angles")
@@ -164,4 +200,15 @@ class PolicyDriver:
         command = np.clip(self.filter(raw), -lim, lim)
         steer = command / lim
         self.last_predicted_wheel_deg, self.last_command_wheel_deg = raw, command
-        return np.column_stack([steer, self.speed_rule.target(steer)])
+        target = self.speed_rule.target(steer)
+        if learned is not None:
+            learned = np.asarray(learned, dtype=np.float64).reshape(-1)
+            if learned.size != n:
+                raise ConfigError(f"runtime: the predictor must return {n} speeds, got "
+                                  f"{learned.size}")
+            all_finite(learned, "runtime: the predictor's target speeds")
+            learned = np.maximum(learned, 0.0)
+            self.last_predicted_speed_mps = learned
+            target = np.where(learned < self.config.stop_below_mps, 0.0,
+                              np.minimum(learned, target))
+        return np.column_stack([steer, target])

@@ -238,7 +238,8 @@ def run_episodes(
     called for every control step of every run, with ``step`` holding ``image`` (H, W, 3)
     uint8 (what the driver saw), ``purpose`` (int), ``speed_mps``, ``pose`` (3,),
     ``steer_label_wheel_deg`` (the driver's clean steering), ``steer_applied_wheel_deg``
-    and ``target_speed_mps`` (what the car executed, after noise), ``crashed`` (this step
+    and ``target_speed_mps`` (what the car executed, after noise),
+    ``target_speed_label_mps`` (the driver's clean target speed), ``crashed`` (this step
     ended in a crash), ``route_deviation`` (this step ended in a route deviation),
     ``frame`` and ``time_s``. ``on_episode_end(run_id, result)`` is
     called as each run ends. ``run_ids`` drives only those of the ``runs`` runs (each with
@@ -385,7 +386,8 @@ class _Loop:
                                               -1.0, 1.0))
         poses = b.vehicles.poses()
         times = b.time_s.copy()
-        label_deg = np.degrees(b.commands(label)[0])
+        label_rad, label_mps = b.commands(label)
+        label_deg = np.degrees(label_rad)
         wheel_rad, target_mps = b.commands(applied)
         applied_deg = np.degrees(wheel_rad)
         purposes = np.asarray(obs["purpose"]).reshape(n)
@@ -419,6 +421,7 @@ class _Loop:
                     "steer_label_wheel_deg": float(label_deg[i]),
                     "steer_applied_wheel_deg": float(applied_deg[i]),
                     "target_speed_mps": float(target_mps[i]),
+                    "target_speed_label_mps": float(label_mps[i]),
                     "crashed": crashed,
                     "route_deviation": deviated,
                     "frame": len(run.poses) - 1,

@@ -52,6 +52,7 @@ class OptimConfig:
     grad_clip: float | None = None  # max gradient norm, or None
     label_smoothing: float = 0.0
     speed_loss_weight: float = 0.0  # weight of the speed head's L1 loss (speed_head only)
+    target_speed_loss_weight: float = 1.0  # of the target-speed L1 loss [per 5 m/s]
 
     def __post_init__(self) -> None:
         positive(self.lr, "optim.lr")
@@ -66,6 +67,7 @@ class OptimConfig:
             positive(self.grad_clip, "optim.grad_clip")
         in_range(self.label_smoothing, "optim.label_smoothing", low=0, high=1, high_open=True)
         non_negative(self.speed_loss_weight, "optim.speed_loss_weight")
+        non_negative(self.target_speed_loss_weight, "optim.target_speed_loss_weight")
 
 
 @dataclass(frozen=True, kw_only=True)

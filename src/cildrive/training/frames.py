@@ -37,6 +37,7 @@ class FrameTable:
     speed_mps: np.ndarray  # (N,) float32
     episode: np.ndarray  # (N,) int64, numbered across files from 0
     camera_hw: tuple[int, int]  # the recorded camera size
+    target_speed_mps: np.ndarray | None = None  # (N,) float32, the expert's, if asked for
     sources: list[dict[str, Any]] = field(default_factory=list)  # per file: path, counts
 
     def __len__(self) -> int:
@@ -48,11 +49,17 @@ class FrameTable:
 
 
 def load_frames(paths: Sequence[str | os.PathLike[str]], input_hw: tuple[int, int], *,
-                max_memory_gb: float = 16.0, progress: bool = True) -> FrameTable:
-    """Load and resize every committed frame of ``paths`` (see the module docstring)."""
+                max_memory_gb: float = 16.0, progress: bool = True,
+                target_speed: bool = False) -> FrameTable:
+    """Load and resize every committed frame of ``paths`` (see the module docstring);
+    ``target_speed`` also loads the expert's target-speed labels (a file without them is
+    refused, naming it)."""
     datasets = _open_distinct(paths)
     try:
-        return _load(datasets, input_hw, max_memory_gb, progress)
+        if target_speed:
+            for d in datasets:  # before any image is read
+                d.require("target_speed_label_mps")
+        return _load(datasets, input_hw, max_memory_gb, progress, target_speed)
     finally:
         for d in datasets:
             d.close()
@@ -102,7 +109,7 @@ def describe_sources(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, 
 
 
 def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: float,
-          progress: bool) -> FrameTable:
+          progress: bool, target_speed: bool = False) -> FrameTable:
     total = sum(d.num_frames for d in datasets)
     h, w = input_hw
     need_gb = total * 3 * h * w / 1e9
@@ -117,7 +124,8 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
     if empty:
         raise DatasetError("no committed frames", file=empty[0], key="episodes")
     images = torch.empty((total, 3, h, w), dtype=torch.uint8)
-    cols: dict[str, list[np.ndarray]] = {"purpose": [], "steer": [], "speed": [], "ep": []}
+    cols: dict[str, list[np.ndarray]] = {"purpose": [], "steer": [], "speed": [], "ep": [],
+                                         "target": []}
     sources, at, ep_base = [], 0, 0
     with tqdm(total=total, desc="loading frames", unit="frame", disable=not progress) as bar:
         for d in datasets:
@@ -126,6 +134,8 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
             cols["steer"].append(d.field("steer_label_wheel_deg").astype(np.float32))
             cols["speed"].append(d.field("speed_mps").astype(np.float32))
             cols["ep"].append(d.field("episode_index").astype(np.int64) + ep_base)
+            if target_speed:
+                cols["target"].append(d.field("target_speed_label_mps").astype(np.float32))
             for start in range(0, d.num_frames, CHUNK_FRAMES):
                 stop = min(start + CHUNK_FRAMES, d.num_frames)
                 images[at + start:at + stop] = resize_images(d.images(slice(start, stop)), h, w)
@@ -138,7 +148,8 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
                       steer_wheel_deg=np.concatenate(cols["steer"]),
                       speed_mps=np.concatenate(cols["speed"]),
                       episode=np.concatenate(cols["ep"]), camera_hw=(camera[0], camera[1]),
-                      sources=sources)
+                      target_speed_mps=np.concatenate(cols["target"]) if target_speed
+                      else None, sources=sources)
 
 
 def split_episodes(num_episodes: int, val_fraction: float, seed: int

@@ -51,7 +51,7 @@ from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import checkpoint_provenance, load_checkpoint
 from cildrive.policy.device import autocast, autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
-from cildrive.policy.network import BranchedPolicy
+from cildrive.policy.network import SPEED_SCALE_MPS, BranchedPolicy
 from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
 from cildrive.training.frames import FrameTable, describe_sources, load_frames, split_episodes
 from cildrive.training.run_dir import RunFiles
@@ -100,6 +100,9 @@ class Stepper:
         if m.speed_head and self.cfg.optim.speed_loss_weight > 0:
             loss = loss + self.cfg.optim.speed_loss_weight * F.l1_loss(
                 out["speed"].float(), batch["speed"])
+        if m.target_speed and self.cfg.optim.target_speed_loss_weight > 0:
+            loss = loss + self.cfg.optim.target_speed_loss_weight * target_speed_loss(
+                out["target_speed"], batch["target_speed"])
         return loss, logits
 
     def step(self, batch: dict[str, torch.Tensor]) -> tuple[float, torch.Tensor]:
@@ -114,6 +117,14 @@ class Stepper:
         return float(loss.detach()), logits.detach()
 
 
+def target_speed_loss(pred: torch.Tensor, label: torch.Tensor,
+                      reduction: str = "mean") -> torch.Tensor:
+    """L1 between predicted and labelled target speeds, in units of 5 m/s (the speed
+    scale of the network), so a weight of 1 puts it beside the steering cross-entropy."""
+    return F.l1_loss(pred.float() / SPEED_SCALE_MPS, label / SPEED_SCALE_MPS,
+                     reduction=reduction)
+
+
 def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
                device: torch.device, augment: torch.Generator | None = None,
                colour_jitter: float = 0.0) -> dict[str, torch.Tensor]:
@@ -121,13 +132,16 @@ def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
     image = frames.images[t]
     if augment is not None:
         image = _augment(image, augment, colour_jitter)
-    return {
+    batch = {
         "image": image.to(device, non_blocking=True),
         "branch": torch.as_tensor(frames.purpose[idx], device=device),  # branch = purpose
         "label": torch.as_tensor(bins.encode(frames.steer_wheel_deg[idx]), device=device),
         "steer": torch.as_tensor(frames.steer_wheel_deg[idx], device=device),
         "speed": torch.as_tensor(frames.speed_mps[idx], device=device),
     }
+    if frames.target_speed_mps is not None:
+        batch["target_speed"] = torch.as_tensor(frames.target_speed_mps[idx], device=device)
+    return batch
 
 
 def _augment(image: torch.Tensor, gen: torch.Generator, colour: float = 0.0) -> torch.Tensor:
@@ -201,7 +215,7 @@ def validate(model: torch.nn.Module, frames: FrameTable, idx: np.ndarray, cfg: T
         return {}
     model.eval()
     dtype = autocast_dtype(cfg.train.precision, device)
-    logits_all, losses = [], []
+    logits_all, losses, targets = [], [], []
     for s in range(0, idx.size, cfg.train.eval_batch_size):
         b = make_batch(frames, idx[s:s + cfg.train.eval_batch_size], bins, device)
         with autocast(device, dtype):
@@ -209,11 +223,35 @@ def validate(model: torch.nn.Module, frames: FrameTable, idx: np.ndarray, cfg: T
         logits = out["logits"].float()
         losses.append(F.cross_entropy(logits, b["label"], reduction="sum").item())
         logits_all.append(logits.cpu())
+        if "target_speed" in out:
+            targets.append(out["target_speed"].float().cpu())
     logits = torch.cat(logits_all)
     result = steering_metrics(logits, frames.steer_wheel_deg[idx], frames.purpose[idx], bins,
                               cfg.model.decode)
     result["val_loss"] = sum(losses) / idx.size
+    if targets and frames.target_speed_mps is not None:
+        result.update(target_speed_metrics(torch.cat(targets).numpy(),
+                                           frames.target_speed_mps[idx]))
     return result
+
+
+YIELD_LABEL_MPS = 1.0  # [m/s] labels below this (under the speed rule's floor): yielding
+
+
+def target_speed_metrics(pred_mps: np.ndarray, label_mps: np.ndarray) -> dict[str, Any]:
+    """The target-speed head on validation frames: mean absolute error [m/s] over all of
+    them and over those where the expert yields (its label under
+    :data:`YIELD_LABEL_MPS`, which the speed rule alone never goes below), with the share
+    of those the head also puts under it (``None`` without such frames)."""
+    err = np.abs(pred_mps.astype(np.float64) - label_mps)
+    slow = label_mps < YIELD_LABEL_MPS
+    return {
+        "val_target_speed_mae_mps": float(err.mean()) if err.size else None,
+        "val_yield_frames": int(slow.sum()),
+        "val_yield_mae_mps": float(err[slow].mean()) if slow.any() else None,
+        "val_yield_recall": float(np.mean(pred_mps[slow] < YIELD_LABEL_MPS))
+        if slow.any() else None,
+    }
 
 
 # ------------------------------------------------------------------------------ the loop
@@ -257,7 +295,8 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
 
     frames = load_frames(data, (cfg.model.input_height, cfg.model.input_width),
                          max_memory_gb=cfg.data.max_memory_gb,
-                         progress=progress and dist.rank == 0)
+                         progress=progress and dist.rank == 0,
+                         target_speed=cfg.model.target_speed)
     train_eps, val_eps = split_episodes(frames.num_episodes, cfg.data.val_fraction,
                                         cfg.train.seed)
     provenance = _data_provenance(data, cfg, ck)
@@ -377,6 +416,12 @@ def _epoch_line(row: dict[str, Any], epochs: int) -> str:
         text += (f"; val loss {row['val_loss']:.4f} top-1 {100 * row['val_top1']:.1f} %, "
                  f"within one class {100 * row['val_within1']:.1f} %, |error| "
                  f"{row['val_mae_deg']:.1f} deg")
+    if row.get("val_target_speed_mae_mps") is not None:
+        text += f"; target speed |error| {row['val_target_speed_mae_mps']:.2f} m/s"
+        if row.get("val_yield_mae_mps") is not None:
+            text += (f" ({row['val_yield_mae_mps']:.2f} m/s where the expert yields, "
+                     f"{100 * row['val_yield_recall']:.0f} % of those under "
+                     f"{YIELD_LABEL_MPS:g} m/s)")
     return text + f" ({row['images_per_s']:.0f} images/s)"
 
 
