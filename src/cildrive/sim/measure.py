@@ -9,6 +9,7 @@ builder was given, so that tests and docs can check the geometry a vehicle reall
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 
 import numpy as np
 import shapely
@@ -37,7 +38,18 @@ def point_and_tangent(points: np.ndarray, s_m: float, ds_m: float = 0.5) -> tupl
     a, b = max(0.0, s_m - ds_m), min(s[-1], s_m + ds_m)
     d = np.array([np.interp(b, s, points[:, 0]) - np.interp(a, s, points[:, 0]),
                   np.interp(b, s, points[:, 1]) - np.interp(a, s, points[:, 1])])
-    return at, d / max(float(np.linalg.norm(d)), 1e-12)
+    return at, d / max(_length(float(d[0]), float(d[1])), 1e-12)
+
+
+def _length(x: float, y: float) -> float:
+    """|(x, y)| as ``sqrt(fma(y, y, x * x))``, the fused multiply-add computed exactly.
+
+    Not ``np.linalg.norm``: a 1-D norm is a BLAS dot, whose kernel, and so the last bit
+    of the tangent and of every start yaw built from it, depends on the CPU. This is the
+    value the AVX-512 kernel gave when the frozen benchmark scenes were pinned
+    (``tests/rollout/test_suite.py``), now the same on every CPU.
+    """
+    return math.sqrt(float(Fraction(y) * Fraction(y) + Fraction(x * x)))
 
 
 def curvature_samples(points: np.ndarray, window_m: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -162,7 +174,7 @@ def junction_turns(scene: Scene) -> dict[str, list[tuple[str, str, float]]]:
                 if i == j:
                     continue
                 dh = math.atan2(arrive[0] * d_out[1] - arrive[1] * d_out[0],
-                                float(arrive @ d_out))
+                                float(arrive[0] * d_out[0] + arrive[1] * d_out[1]))
                 turns.append((road_in, road_out, dh))
         out[node_id] = turns
     return out

@@ -20,7 +20,7 @@ from functools import cached_property
 import numpy as np
 import shapely
 
-from cildrive.sim.scene import Intersection, Scene
+from cildrive.sim.scene import Intersection, Scene, atan2
 
 ROUTE_PAST_ZONE_M = 10.0  # with min_intersections: how far the route runs past the last zone
 
@@ -68,7 +68,7 @@ class Route:
     def headings_rad(self) -> np.ndarray:
         """Tangent heading (K,) at each point [rad]."""
         d = np.diff(self.points, axis=0)
-        h = np.arctan2(d[:, 1], d[:, 0])
+        h = atan2(d[:, 1], d[:, 0])  # libm's: the same bits on every CPU
         return np.concatenate([h, h[-1:]])
 
     def project(self, xy: np.ndarray, lo_m: float = 0.0, hi_m: float = math.inf

@@ -195,9 +195,8 @@ class Obstacle:
             local = rectangle(self.length_m, self.width_m)
         else:
             t = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
-            local = np.stack(
-                [0.5 * self.length_m * np.cos(t), 0.5 * self.width_m * np.sin(t)], axis=1
-            )
+            cos, sin = cos_sin(t)
+            local = np.stack([0.5 * self.length_m * cos, 0.5 * self.width_m * sin], axis=1)
         return Polygon(transform_points(local, self.pose.x, self.pose.y, self.pose.yaw))
 
 
@@ -381,18 +380,40 @@ def rectangle(length_m: float, width_m: float) -> np.ndarray:
     return np.array([[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]], dtype=np.float64)[::-1]
 
 
+# Scene geometry is built the same to the last bit on every CPU, so that a scene's digest
+# (and a frozen benchmark suite's) does not depend on the machine: numpy's sin, cos and
+# arctan2 take SIMD paths (SVML on AVX-512) that differ from libm in the last bit, and a
+# BLAS product's kernel (and its fused multiply-adds) depends on the CPU. Scene building
+# therefore uses libm's scalar functions and plain element-wise products.
+def cos_sin(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cos t, sin t) from libm, element by element: the same bits on every CPU."""
+    flat = np.asarray(t, dtype=np.float64).ravel().tolist()
+    shape = np.shape(t)
+    return (np.array([math.cos(v) for v in flat]).reshape(shape),
+            np.array([math.sin(v) for v in flat]).reshape(shape))
+
+
+def atan2(y: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """arctan2 from libm, element by element: the same bits on every CPU."""
+    ys, xs = np.asarray(y, dtype=np.float64), np.asarray(x, dtype=np.float64)
+    return np.array([math.atan2(a, b) for a, b in zip(ys.ravel().tolist(),
+                                                     xs.ravel().tolist(), strict=True)]
+                    ).reshape(ys.shape)
+
+
 def transform_points(local: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
-    """Rotate points (K, 2) by ``yaw`` and translate them by (x, y)."""
+    """Rotate points (K, 2) by ``yaw`` and translate them by (x, y) (element-wise
+    products, no BLAS: the same bits on every CPU)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    rot = np.array([[c, -s], [s, c]])
-    return local @ rot.T + np.array([x, y])
+    p = np.asarray(local, dtype=np.float64)
+    return np.stack([p[:, 0] * c - p[:, 1] * s + x, p[:, 0] * s + p[:, 1] * c + y], axis=1)
 
 
 def densify(points: np.ndarray, step_m: float) -> np.ndarray:
     """Insert points so that consecutive points are at most ``step_m`` apart."""
     out = [points[:1]]
     for a, b in itertools.pairwise(points):
-        n = max(1, math.ceil(float(np.linalg.norm(b - a)) / step_m))
+        n = max(1, math.ceil(math.hypot(*(float(v) for v in b - a)) / step_m))
         t = np.arange(1, n + 1)[:, None] / n
         out.append(a + t * (b - a))
     return np.concatenate(out, axis=0)
