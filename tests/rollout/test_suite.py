@@ -9,7 +9,15 @@ import pytest
 from cildrive.core.errors import ConfigError
 from cildrive.pipelines.demo import DemoPlan
 from cildrive.rollout.evaluate import run_evaluation
-from cildrive.rollout.suite import CILDRIVE_V1, CILDRIVE_V1_VAL, EVAL_SEEDS, SUITES, get_suite
+from cildrive.rollout.suite import (
+    CILDRIVE_V1,
+    CILDRIVE_V1_VAL,
+    CILDRIVE_V2,
+    CILDRIVE_V2_VAL,
+    EVAL_SEEDS,
+    SUITES,
+    get_suite,
+)
 from cildrive.sim.camera import Appearance, AppearanceStyle
 from cildrive.sim.config import SimConfig, StartMode
 from cildrive.sim.generator import TEST_GENERATOR_SEEDS, VALIDATION_GENERATOR_SEEDS
@@ -80,7 +88,8 @@ def test_splits_runs_and_order() -> None:
     for s in CILDRIVE_V1.splits:
         assert (len(s.scenes), s.runs_per_scene) == RUNS[s.name]
         assert 140 <= s.runs <= 144
-    assert SUITES == {"cildrive-v1": CILDRIVE_V1, "cildrive-v1-val": CILDRIVE_V1_VAL}
+    assert SUITES == {"cildrive-v1": CILDRIVE_V1, "cildrive-v1-val": CILDRIVE_V1_VAL,
+                      "cildrive-v2": CILDRIVE_V2, "cildrive-v2-val": CILDRIVE_V2_VAL}
     assert CILDRIVE_V1.version == 1
 
 
@@ -198,3 +207,67 @@ def test_validation_and_test_suites_share_no_scene_and_no_seed() -> None:
     assert not set().union(*seeds) & set().union(*val_seeds)
     layouts = CILDRIVE_V1_VAL.split("unseen-layout").scenes
     assert {r.seed for r in layouts} <= set(VALIDATION_GENERATOR_SEEDS)
+
+
+# ------------------------------------------------------------------------ cildrive-v2
+DYNAMIC_DIGESTS = {
+    "cildrive-v2": {
+        "narrow_track_dynamic": "247787c541b98fe1", "parking_lot_dynamic": "baff165ee86bc4ae",
+        "parking_lot_seed1000020_agents": "68821fec0a147a3e",
+        "parking_lot_seed1000021_agents": "c69fdd4c1210ef61",
+        "parking_lot_seed1000022_agents": "6377868de368d5dd",
+        "parking_lot_seed1000023_agents": "e2afab2a8b0a8b95",
+        "narrow_track_seed1000024_agents": "b8a0ad2ca840b71f",
+        "narrow_track_seed1000025_agents": "24c85276e31b50f8",
+        "narrow_track_seed1000026_agents": "4370b8afea632411",
+        "narrow_track_seed1000027_agents": "86d82b6ca44fdb5b"},
+    "cildrive-v2-val": {
+        "narrow_track_dynamic": "247787c541b98fe1", "parking_lot_dynamic": "baff165ee86bc4ae",
+        "parking_lot_seed900012_agents": "fde2deae617d7dcf",
+        "parking_lot_seed900013_agents": "51fd4e644cf44609",
+        "parking_lot_seed900014_agents": "4812793a0c791fb2",
+        "narrow_track_seed900015_agents": "55413341e57e5d79",
+        "narrow_track_seed900016_agents": "b5b5ca6a6cb0906a",
+        "narrow_track_seed900017_agents": "45676980d486a655"},
+}
+
+
+def test_v2_keeps_v1s_splits_and_adds_a_frozen_dynamic_split() -> None:
+    assert CILDRIVE_V2.splits[:4] == CILDRIVE_V1.splits  # the same objects: v1 as it was
+    assert CILDRIVE_V2_VAL.splits[:4] == CILDRIVE_V1_VAL.splits
+    assert CILDRIVE_V2.version == CILDRIVE_V2_VAL.version == 2
+    for suite in (CILDRIVE_V2, CILDRIVE_V2_VAL):
+        dyn = suite.split("dynamic")
+        assert [s.name for s in suite.splits][-1] == "dynamic"
+        got = {r.name: scene_digest(r.build())[:16] for r in dyn.scenes}
+        assert got == DYNAMIC_DIGESTS[suite.name]
+        assert all(r.build().agents for r in dyn.scenes)  # every scene has moving agents
+    assert CILDRIVE_V2.split("dynamic").runs == 140 and CILDRIVE_V2_VAL.split("dynamic").runs == 64
+
+
+def test_v2s_dynamic_seeds_are_reserved_and_unshared() -> None:
+    for suite, generator in ((CILDRIVE_V2, TEST_GENERATOR_SEEDS),
+                             (CILDRIVE_V2_VAL, VALIDATION_GENERATOR_SEEDS)):
+        seen: set[int] = set()
+        for s in suite.splits:
+            seeds = {s.scene_seed(i) for i in range(len(s.scenes))}
+            assert seeds <= set(EVAL_SEEDS) and not seeds & seen
+            seen |= seeds
+        dyn = suite.split("dynamic").scenes
+        assert {r.seed for r in dyn if r.seed is not None} <= set(generator)
+        used = {r.seed for s in suite.splits[:4] for r in s.scenes}
+        assert not {r.seed for r in dyn if r.seed is not None} & used
+    test = {CILDRIVE_V2.split("dynamic").scene_seed(i) for i in range(10)}
+    val = {CILDRIVE_V2_VAL.split("dynamic").scene_seed(i) for i in range(8)}
+    assert not test & val
+
+
+@pytest.mark.slow
+def test_the_expert_is_fair_on_a_generated_lot_with_agents(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    s = CILDRIVE_V2.split("dynamic")
+    path = tmp_path / "scene.yaml"
+    dump_scene(s.scenes[3].build(), path)
+    report = run_evaluation(str(path), driver="expert", runs=24, seed=s.scene_seed(3),
+                            sim_overrides=s.sim_settings(), progress=False).report
+    assert report["success_rate"] >= 0.99, report["per_run"]
+    assert report["agent_collisions"] == 0

@@ -28,7 +28,7 @@ from cildrive.sim.camera import AppearanceStyle
 from cildrive.sim.config import StartMode
 from cildrive.sim.generator import TEST_GENERATOR_SEEDS, VALIDATION_GENERATOR_SEEDS, generate_scene
 from cildrive.sim.scene import GroundMaterial, Scene
-from cildrive.sim.variants import add_obstacles, redress
+from cildrive.sim.variants import add_agents, add_obstacles, redress
 
 EVAL_SEEDS = EVALUATION_SEEDS  # root seeds of benchmark runs; collection: 0..
 SPLIT_SEED_STRIDE = 10_000  # split k's scenes use seeds EVAL_SEEDS[0] + (k + 1) * stride + i
@@ -43,8 +43,10 @@ SUITE_SIM_SETTINGS: dict[str, Any] = {"start_mode": StartMode.ANYWHERE,
 class SceneRecipe:
     """How to build one scene of a split: ``kind`` is ``builtin`` (``base``),
     ``generated`` (``base`` is the generator kind, ``seed`` its seed), ``redressed``
-    (``base`` in ``road`` on ``offroad``) or ``dense`` (``base`` with obstacles added by
-    seed ``seed`` at ``per_100m``)."""
+    (``base`` in ``road`` on ``offroad``), ``dense`` (``base`` with obstacles added by
+    seed ``seed`` at ``per_100m``) or ``generated_agents`` (a generated scene with the
+    pedestrians and car that seed ``seed`` adds, :func:`cildrive.sim.variants.add_agents`:
+    ``generated:KIND:SEED:agents``)."""
 
     name: str
     kind: str
@@ -65,6 +67,10 @@ class SceneRecipe:
             assert self.road is not None and self.offroad is not None
             return redress(builtin_scene(self.base), road=self.road, offroad=self.offroad,
                            name=self.name)
+        if self.kind == "generated_agents":
+            assert self.seed is not None
+            base = generate_scene(self.base, self.seed)
+            return add_agents(base, self.seed, name=self.name)
         if self.kind == "dense":
             assert self.seed is not None and self.per_100m is not None
             return add_obstacles(builtin_scene(self.base), self.seed, name=self.name,
@@ -232,7 +238,46 @@ CILDRIVE_V1_VAL = Suite(
     ),
 )
 
-SUITES: dict[str, Suite] = {CILDRIVE_V1.name: CILDRIVE_V1, CILDRIVE_V1_VAL.name: CILDRIVE_V1_VAL}
+# cildrive-v2: cildrive-v1's four splits as they are, and a fifth with moving agents
+# (issue 13): the two built-in dynamic scenes, and generated layouts with two pedestrians
+# and a car crossing their roads, from test generator seeds no v1 split uses.
+_DYNAMIC_BUILTINS = ("narrow_track_dynamic", "parking_lot_dynamic")
+
+
+def _dynamic_split(description: str, seeds: range, runs: int, seed: int) -> Split:
+    half = len(seeds) // 2
+    return Split(
+        name="dynamic", description=description,
+        scenes=(*(SceneRecipe(name=b, kind="builtin", base=b) for b in _DYNAMIC_BUILTINS),
+                *(SceneRecipe(name=f"{kind}_seed{sd}_agents", kind="generated_agents",
+                              base=kind, seed=sd)
+                  for kind, part in (("parking_lot", seeds[:half]),
+                                     ("narrow_track", seeds[half:]))
+                  for sd in part)),
+        runs_per_scene=runs, seed=seed)
+
+
+CILDRIVE_V2 = Suite(
+    name="cildrive-v2", version=2,
+    description="cildrive-v1's four splits and a fifth, dynamic: pedestrians and cars "
+                "crossing the roads of the built-in and of generated layouts.",
+    splits=(*CILDRIVE_V1.splits, _dynamic_split(
+        "the two built-in dynamic scenes, and 4 generated parking lots and 4 generated "
+        "narrow tracks with two pedestrians and a car crossing their roads",
+        TEST_GENERATOR_SEEDS[20:28], 14, _split_seed(4))),
+)
+CILDRIVE_V2_VAL = Suite(
+    name="cildrive-v2-val", version=2,
+    description="Validation twin of cildrive-v2: cildrive-v1-val's splits and a dynamic "
+                "split on other generated layouts and run seeds.",
+    splits=(*CILDRIVE_V1_VAL.splits, _dynamic_split(
+        "the two built-in dynamic scenes (other run seeds), and 3 generated parking lots "
+        "and 3 generated narrow tracks with agents",
+        VALIDATION_GENERATOR_SEEDS[12:18], 8, _split_seed(4) + VAL_SEED_OFFSET)),
+)
+
+SUITES: dict[str, Suite] = {s.name: s for s in (CILDRIVE_V1, CILDRIVE_V1_VAL, CILDRIVE_V2,
+                                                CILDRIVE_V2_VAL)}
 
 
 def get_suite(name: str) -> Suite:
