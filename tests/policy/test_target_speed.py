@@ -235,7 +235,7 @@ def test_the_target_speed_loss_reaches_only_the_samples_own_branch() -> None:
     model = BranchedPolicy(cfg)
     image = torch.randint(0, 256, (4, 3, 16, 48)).float()
     out = model(image, torch.full((4,), 2))
-    target_speed_loss(out["target_speed"], torch.zeros(4)).backward()
+    target_speed_loss(out["target_speed"], torch.zeros(4), yield_weight=10.0).backward()
     heads = model.networks[0].head_list
     grads = [h.target.parameters().__next__().grad for h in heads if h.target is not None]
     assert grads[2] is not None and grads[2].abs().sum() > 0

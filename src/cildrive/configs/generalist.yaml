@@ -27,6 +27,7 @@ optim:
   label_smoothing: 0.0
   speed_loss_weight: 0.0
   target_speed_loss_weight: 1.0
+  target_speed_yield_weight: 10.0
 data:
   val_fraction: 0.05
   balance: sqrt

@@ -53,6 +53,7 @@ class OptimConfig:
     label_smoothing: float = 0.0
     speed_loss_weight: float = 0.0  # weight of the speed head's L1 loss (speed_head only)
     target_speed_loss_weight: float = 1.0  # of the target-speed L1 loss [per 5 m/s]
+    target_speed_yield_weight: float = 10.0  # of a frame where the expert yields, in it
 
     def __post_init__(self) -> None:
         positive(self.lr, "optim.lr")
@@ -68,6 +69,7 @@ class OptimConfig:
         in_range(self.label_smoothing, "optim.label_smoothing", low=0, high=1, high_open=True)
         non_negative(self.speed_loss_weight, "optim.speed_loss_weight")
         non_negative(self.target_speed_loss_weight, "optim.target_speed_loss_weight")
+        positive(self.target_speed_yield_weight, "optim.target_speed_yield_weight")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -102,7 +102,8 @@ class Stepper:
                 out["speed"].float(), batch["speed"])
         if m.target_speed and self.cfg.optim.target_speed_loss_weight > 0:
             loss = loss + self.cfg.optim.target_speed_loss_weight * target_speed_loss(
-                out["target_speed"], batch["target_speed"])
+                out["target_speed"], batch["target_speed"],
+                yield_weight=self.cfg.optim.target_speed_yield_weight)
         return loss, logits
 
     def step(self, batch: dict[str, torch.Tensor]) -> tuple[float, torch.Tensor]:
@@ -117,12 +118,20 @@ class Stepper:
         return float(loss.detach()), logits.detach()
 
 
-def target_speed_loss(pred: torch.Tensor, label: torch.Tensor,
-                      reduction: str = "mean") -> torch.Tensor:
-    """L1 between predicted and labelled target speeds, in units of 5 m/s (the speed
-    scale of the network), so a weight of 1 puts it beside the steering cross-entropy."""
-    return F.l1_loss(pred.float() / SPEED_SCALE_MPS, label / SPEED_SCALE_MPS,
-                     reduction=reduction)
+YIELD_LABEL_MPS = 1.0  # [m/s] labels below this (under the speed rule's floor): yielding
+
+
+def target_speed_loss(pred: torch.Tensor, label: torch.Tensor, *,
+                      yield_weight: float = 1.0) -> torch.Tensor:
+    """Weighted mean L1 between predicted and labelled target speeds, in units of 5 m/s
+    (the speed scale of the network), so a weight of 1 puts it beside the steering
+    cross-entropy. Frames whose label is under :data:`YIELD_LABEL_MPS` (the expert
+    yields to an agent) weigh ``yield_weight`` times as much as the others: they are a
+    few percent of the frames, and an unweighted L1 fits their median, the cruise speed.
+    """
+    err = (pred.float() - label.float()).abs() / SPEED_SCALE_MPS
+    w = torch.where(label < YIELD_LABEL_MPS, float(yield_weight), 1.0)
+    return (w * err).sum() / w.sum()
 
 
 def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
@@ -233,9 +242,6 @@ def validate(model: torch.nn.Module, frames: FrameTable, idx: np.ndarray, cfg: T
         result.update(target_speed_metrics(torch.cat(targets).numpy(),
                                            frames.target_speed_mps[idx]))
     return result
-
-
-YIELD_LABEL_MPS = 1.0  # [m/s] labels below this (under the speed rule's floor): yielding
 
 
 def target_speed_metrics(pred_mps: np.ndarray, label_mps: np.ndarray) -> dict[str, Any]:
