@@ -100,3 +100,49 @@ def test_cli_drive_writes_and_says_so(tmp_path: Path, capsys) -> None:  # type: 
     printed = capsys.readouterr().out.strip()
     assert printed.startswith(f"wrote {out} (") and "run 0 from" in printed
     assert out.stat().st_size > 1000
+
+
+def test_the_overlay_draws_agents_and_their_metrics() -> None:
+    import dataclasses
+
+    from cildrive.sim.scene import Agent, AgentKind
+    from cildrive.sim.testing import corridor
+    from cildrive.viz.overlay import AGENT_RGB, OverlayFrames
+
+    ped = Agent(id="ped", kind=AgentKind.PEDESTRIAN, path=((20.0, -3.0), (20.0, 3.0)),
+                speeds_mps=(1.0,), length_m=0.45, width_m=0.6, height_m=1.75,
+                colour=(0.1, 0.2, 0.6))
+    scene = dataclasses.replace(corridor(length_m=40.0), agents=(ped,))
+
+    class Sink:
+        frames: list[np.ndarray] = []  # noqa: RUF012
+
+        def send(self, frame: np.ndarray) -> None:
+            self.frames.append(frame)
+
+    class Watched:
+        route_xy = None
+
+    sink = Sink()
+    over = OverlayFrames(scene, (20, 60), 4, Watched(), None, sink)
+    speeds = [0.0, 2.0, 2.0, 1.0, 0.0, 0.0, 1.0]
+    gaps = [10.0, 8.0, 6.0, 5.0, 4.5, 4.5, 5.0]
+    lines = []
+    for k, (v, g) in enumerate(zip(speeds, gaps, strict=True)):
+        step = {"image": np.zeros((20, 60, 3), np.uint8), "pose": np.array([2.0 * k, 0, 0]),
+                "purpose": 0, "time_s": 0.1 * k, "speed_mps": v, "target_speed_mps": v,
+                "steer_applied_wheel_deg": 0.0, "crashed": False, "agent_gap_m": g,
+                "agents_xy": np.array([[20.0, -3.0 + k]])}
+        over(0, step)
+        lines.append(over.gaps[-1])
+    assert lines == gaps and len(sink.frames) == len(gaps)
+    # the last frame's metrics, recomputed by the evaluation's own functions
+    over.speeds, over.gaps, over.last_time_s = speeds[:-1], gaps[:-1], 0.5
+    last = over._agent_lines({"time_s": 0.6, "speed_mps": 1.0, "agent_gap_m": 5.0})
+    assert last[0] == "agent  5.0 m  TTC -"  # the gap grows: no collision ahead
+    assert last[1] == "stops 1 (0.2 s)  least 4.5 m, TTC 0.3 s"  # 6 m closing at 20 m/s
+    # an orange dot on the map inset, where the agent stood
+    inset = sink.frames[-1][80:, :120].reshape(-1, 3).astype(int)
+    assert (np.abs(inset - np.array(AGENT_RGB)).sum(axis=1) < 30).sum() >= 9
+    no_agents = over._agent_lines({"time_s": 0.7, "speed_mps": 1.0, "agent_gap_m": None})
+    assert no_agents == []

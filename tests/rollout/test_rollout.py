@@ -20,7 +20,7 @@ from cildrive.sim.testing import corridor
 SIM = SimConfig(render=False, route_length_m=40.0, timeout_s=12.0)
 STEP_KEYS = {"image", "purpose", "speed_mps", "pose", "steer_label_wheel_deg",
              "steer_applied_wheel_deg", "target_speed_mps", "target_speed_label_mps",
-             "crashed", "route_deviation", "frame", "time_s"}
+             "crashed", "route_deviation", "frame", "time_s", "agent_gap_m", "agents_xy"}
 
 
 class Scripted:

@@ -239,7 +239,9 @@ def run_episodes(
     uint8 (what the driver saw), ``purpose`` (int), ``speed_mps``, ``pose`` (3,),
     ``steer_label_wheel_deg`` (the driver's clean steering), ``steer_applied_wheel_deg``
     and ``target_speed_mps`` (what the car executed, after noise),
-    ``target_speed_label_mps`` (the driver's clean target speed), ``crashed`` (this step
+    ``target_speed_label_mps`` (the driver's clean target speed), ``agent_gap_m`` (the
+    gap to the nearest moving agent [m]) and ``agents_xy`` (A, 2) (where each agent
+    stands), both None in a scene without agents, ``crashed`` (this step
     ended in a crash), ``route_deviation`` (this step ended in a route deviation),
     ``frame`` and ``time_s``. ``on_episode_end(run_id, result)`` is
     called as each run ends. ``run_ids`` drives only those of the ``runs`` runs (each with
@@ -426,6 +428,10 @@ class _Loop:
                     "route_deviation": deviated,
                     "frame": len(run.poses) - 1,
                     "time_s": float(times[i]),
+                    # with moving agents: the gap to the nearest [m] and where each stands
+                    "agent_gap_m": float(gaps[j]) if gaps is not None else None,
+                    "agents_xy": (b.agents.poses[i, :, :2].copy()
+                                  if b.agents is not None else None),
                 })
         ended = active & (b.outcome != Outcome.RUNNING)
         return next_obs, ended
@@ -467,8 +473,8 @@ class _Loop:
             steer_applied_wheel_deg=np.array(run.applied_deg),
             deviation=deviation_record(info["deviation"], crossings),
             crossings=crossings,
-            **_stops(np.array(run.speeds), b.config.control_dt_s),
-            **_agent_gaps(run.agent_gaps, b.config.control_dt_s, b.agents is not None),
+            **stop_metrics(np.array(run.speeds), b.config.control_dt_s),
+            **agent_gap_metrics(run.agent_gaps, b.config.control_dt_s, b.agents is not None),
         )
         self.results[run.run_id] = res
         if self.on_episode_end is not None:
@@ -480,7 +486,9 @@ STOPPED_MPS = 0.1  # [m/s] slower than this is standing still
 MOVING_MPS = 0.5  # [m/s] stops count once the car has gone faster than this
 
 
-def _stops(speeds: np.ndarray, dt: float) -> dict[str, Any]:
+def stop_metrics(speeds: np.ndarray, dt: float) -> dict[str, Any]:
+    """``stops`` (times the car came to a standstill after it first moved) and
+    ``time_stopped_s`` of a run's speeds [m/s] at control step ``dt`` [s]."""
     moved = np.flatnonzero(speeds > MOVING_MPS)
     if not moved.size:
         return {"stops": 0, "time_stopped_s": 0.0}
@@ -489,7 +497,9 @@ def _stops(speeds: np.ndarray, dt: float) -> dict[str, Any]:
     return {"stops": int(starts), "time_stopped_s": float(low.sum() * dt)}
 
 
-def _agent_gaps(gaps: list[float], dt: float, has_agents: bool) -> dict[str, Any]:
+def agent_gap_metrics(gaps: list[float], dt: float, has_agents: bool) -> dict[str, Any]:
+    """``min_agent_clearance_m`` and ``min_ttc_s`` (the gap over the rate it shrank at)
+    of a run's gaps to the nearest agent [m], one per control step; None without agents."""
     if not has_agents or not gaps:
         return {"min_agent_clearance_m": None, "min_ttc_s": None}
     g = np.array(gaps)

@@ -6,11 +6,17 @@
   and the word CRASH on the step that ended in a crash, a magenta border and OFF ROUTE on
   the step that ended in a route deviation;
 * below on the left, a top-down inset of the whole scene (:class:`MapInset`): the planned
-  route in cyan, the path driven so far in red, the car as a yellow arrow;
-* below on the right, the driving purpose (named, in its colour), time and speed, and
-  the steering: the command the car got (white bar) and, for a learned policy, the
-  predictor's raw output before the low-pass filter (orange tick), in steering-wheel
-  degrees, full lock at either end.
+  route in cyan, the path driven so far in red, the car as a yellow arrow, and moving
+  agents as orange dots where they stand;
+* below on the right, the driving purpose (named, in its colour), time and speed (and a
+  learned policy's predicted target speed), and the steering: the command the car got
+  (white bar) and, for a learned policy, the predictor's raw output before the low-pass
+  filter (orange tick), in steering-wheel degrees, full lock at either end. In a scene
+  with moving agents two more lines give the gap to the nearest agent and the time to
+  collision now, and the run's stops, time standing, least gap and least time to
+  collision so far (the evaluation's own definitions,
+  :func:`cildrive.rollout.harness.stop_metrics` and
+  :func:`~cildrive.rollout.harness.agent_gap_metrics`).
 
 ``cildrive drive`` (:mod:`cildrive.pipelines.drive`) feeds it and writes the video.
 """
@@ -27,7 +33,7 @@ from PIL import Image, ImageDraw
 
 from cildrive.core.purposes import DrivingPurpose
 from cildrive.core.units import FULL_LOCK_WHEEL_DEG
-from cildrive.rollout.harness import EpisodeResult
+from cildrive.rollout.harness import EpisodeResult, agent_gap_metrics, stop_metrics
 from cildrive.sim.scene import Scene
 from cildrive.viz.draw import PURPOSE_COLOURS, steering_bar
 from cildrive.viz.draw import load_font as font
@@ -35,6 +41,7 @@ from cildrive.viz.mapplot import plot_scene
 
 ROUTE_RGB, PATH_RGB, CAR_RGB = (0, 220, 255), (255, 30, 30), (255, 230, 0)
 DEVIATION_RGB = (230, 0, 230)  # the frame that ended in a route deviation
+AGENT_RGB = (255, 140, 0)  # moving agents on the map inset, as on the trajectory plots
 
 
 class MapInset:
@@ -79,6 +86,9 @@ class OverlayFrames:
         self.frames = 0
         self.result: EpisodeResult | None = None
         self.last: np.ndarray | None = None
+        self.speeds: list[float] = []
+        self.gaps: list[float] = []
+        self.last_time_s: float | None = None
 
     def _start_trail(self) -> None:
         self.trail = self.inset.image.copy()
@@ -101,7 +111,13 @@ class OverlayFrames:
                                                     Image.Resampling.BILINEAR)
         frame.paste(cam, (0, 0))
         inset = self.trail.copy()
-        _car(ImageDraw.Draw(inset), here, yaw, max(6.0, 4.7 * self.inset.px_per_m))
+        inset_draw = ImageDraw.Draw(inset)
+        agents_xy = step.get("agents_xy")
+        if agents_xy is not None and len(agents_xy):
+            r = max(3.0, 0.8 * self.inset.px_per_m)
+            for ax, ay in self.inset.to_px(np.asarray(agents_xy)):
+                inset_draw.ellipse([ax - r, ay - r, ax + r, ay + r], fill=AGENT_RGB)
+        _car(inset_draw, here, yaw, max(6.0, 4.7 * self.inset.px_per_m))
         frame.paste(inset, (0, self.cam_h))
         draw = ImageDraw.Draw(frame)
         purpose = DrivingPurpose(int(step["purpose"])).name.lower()
@@ -115,6 +131,10 @@ class OverlayFrames:
         if self.policy is not None and len(self.policy.last_predicted_wheel_deg):
             raw = float(self.policy.last_predicted_wheel_deg[0])
             lines.append(f"predicted     {raw:+5.0f} deg")
+            learned = getattr(self.policy, "last_predicted_speed_mps", None)
+            if learned is not None and len(learned):
+                lines.append(f"predicted speed {float(learned[0]):4.1f} m/s")
+        lines += self._agent_lines(step)
         ty = y0 + 2 * size + 10
         for text in lines:
             draw.text((x0, ty), text, fill=(235, 235, 235), font=font(size))
@@ -133,6 +153,29 @@ class OverlayFrames:
         self.last = np.asarray(frame)
         self.sink.send(self.last)
         self.frames += 1
+
+
+    def _agent_lines(self, step: dict[str, Any]) -> list[str]:
+        """The agent metrics so far, as two lines (none in a scene without agents)."""
+        t = float(step["time_s"])
+        dt = t - self.last_time_s if self.last_time_s is not None and t > self.last_time_s \
+            else 0.1
+        self.last_time_s = t
+        self.speeds.append(float(step["speed_mps"]))
+        gap = step.get("agent_gap_m")
+        if gap is None:
+            return []
+        self.gaps.append(float(gap))
+        now = "-"
+        if len(self.gaps) > 1 and self.gaps[-2] - self.gaps[-1] > 1e-6:
+            now = f"{self.gaps[-1] / ((self.gaps[-2] - self.gaps[-1]) / dt):.1f} s"
+        stops = stop_metrics(np.array(self.speeds), dt)
+        least = agent_gap_metrics(self.gaps, dt, True)
+        ttc = least["min_ttc_s"]
+        return [f"agent {gap:4.1f} m  TTC {now}",
+                f"stops {stops['stops']} ({stops['time_stopped_s']:.1f} s)  least "
+                f"{least['min_agent_clearance_m']:.1f} m, TTC "
+                f"{'-' if ttc is None else f'{ttc:.1f} s'}"]
 
 
 def _car(draw: Any, at: np.ndarray, yaw: float, length_px: float) -> None:
