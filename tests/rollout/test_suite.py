@@ -160,7 +160,8 @@ def test_expert_is_fair(split: str, index: int, tmp_path) -> None:  # type: igno
     s = CILDRIVE_V1.split(split)
     path = tmp_path / "scene.yaml"
     dump_scene(s.scenes[index].build(), path)
-    report = run_evaluation(str(path), driver="expert", runs=24, seed=s.scene_seed(index),
+    report = run_evaluation(str(path), driver="expert", runs=24, batch_size=24,
+                            seed=s.scene_seed(index),
                             sim_overrides=s.sim_settings(), progress=False).report
     assert report["success_rate"] >= 0.99, report["per_run"]
 
@@ -267,7 +268,8 @@ def test_the_expert_is_fair_on_a_generated_lot_with_agents(tmp_path) -> None:  #
     s = CILDRIVE_V2.split("dynamic")
     path = tmp_path / "scene.yaml"
     dump_scene(s.scenes[3].build(), path)
-    report = run_evaluation(str(path), driver="expert", runs=24, seed=s.scene_seed(3),
+    report = run_evaluation(str(path), driver="expert", runs=24, batch_size=24,
+                            seed=s.scene_seed(3),
                             sim_overrides=s.sim_settings(), progress=False).report
     assert report["success_rate"] >= 0.99, report["per_run"]
     assert report["agent_collisions"] == 0

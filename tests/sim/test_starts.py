@@ -23,6 +23,7 @@ from cildrive.sim.generator import generate_scene
 from cildrive.sim.roadgraph import ROUTE_PAST_ZONE_M, RoadGraph
 from cildrive.sim.scene import Scene, transform_points
 from cildrive.sim.starts import (
+    AGENT_MARGIN_M,
     EDGE_MARGIN_M,
     MAX_TRIES,
     NOISE_CLIP_STD,
@@ -127,8 +128,8 @@ def test_function_equals_the_class_and_no_room_is_a_scene_error() -> None:
     tight = junction({"w": (-8.0, 0.0), "e": (8.0, 0.0)}, zone_half_m=10.0)
     with pytest.raises(SceneError) as info:
         sample_road_pose(tight, np.random.default_rng(0), max_tries=20)
-    assert "no road pose clear of obstacles and intersection zones after 20 tries" in str(
-        info.value)
+    assert ("no road pose clear of obstacles, intersection zones and agents' paths after 20 "
+            "tries") in str(info.value)
     assert repr(tight.name) in str(info.value)
 
 
@@ -263,7 +264,7 @@ def test_evaluation_md_quotes_the_samplers_constants() -> None:
                    f"clipped to {NOISE_CLIP_STD:g} std", f"then {ROUTE_PAST_ZONE_M:g} m",
                    f"{v.length_m:g} x {v.width_m:g} m",
                    f"{math.hypot(v.rear_overhang_m, v.width_m / 2):.1f} m from the rear axle",
-                   f"after {MAX_TRIES}\n  tries"):
+                   f"after {MAX_TRIES}\n  tries", f"more than {AGENT_MARGIN_M:g} m"):
         assert quoted in section, quoted
 
 
@@ -296,3 +297,30 @@ def test_drive_takes_the_same_start_flags() -> None:
     assert evaluation_sim_config(**over).start_mode is StartMode.ANYWHERE
     args = build_parser().parse_args(["drive", "--scene", "narrow_track", "-o", "x.mp4"])
     assert _sim_overrides(args) == {}
+
+
+def test_starts_keep_clear_of_the_paths_moving_agents_sweep() -> None:
+    import dataclasses
+
+    from cildrive.sim.generator import GeneratedSpec
+    from cildrive.sim.starts import RoadStarts
+
+    scene = GeneratedSpec("parking_lot", 1_000_023, agents=True).build()
+    assert scene.agents
+    starts = RoadStarts(scene)
+    sweeps = [shapely.LineString(a.path).buffer(0.5 * max(a.length_m, a.width_m))
+              for a in scene.agents]
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        x, y, yaw, _road = starts.sample(rng)
+        body = starts.footprint(x, y, yaw)
+        assert min(s.distance(body) for s in sweeps) > AGENT_MARGIN_M
+    # the same scene without its agents takes starts there (so the rule is what keeps
+    # them away): some of 200 draws land within the margin
+    bare = RoadStarts(dataclasses.replace(scene, agents=()))
+    rng = np.random.default_rng(4)
+    near = 0
+    for _ in range(200):
+        x, y, yaw, _road = bare.sample(rng)
+        near += min(s.distance(bare.footprint(x, y, yaw)) for s in sweeps) <= AGENT_MARGIN_M
+    assert near > 0

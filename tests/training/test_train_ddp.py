@@ -1,6 +1,6 @@
 """Distributed data parallel training on the CPU: two processes under torchrun (gloo),
-through the real command line, train like one process at the same global batch and write
-one loadable checkpoint."""
+through the real command line, train like one process (run in the test's own) at the same
+global batch and write one loadable checkpoint."""
 
 from __future__ import annotations
 
@@ -86,6 +86,22 @@ def _train_cli(data: Path, sets: tuple[str, ...], out: Path, processes: int) -> 
     return proc.stdout
 
 
+def _train_here(data: Path, sets: tuple[str, ...], out: Path) -> str:
+    """What ``cildrive train`` prints, for one process run in this one, on one thread
+    (the reference: it saves a Python start and an import of torch, about 5 s)."""
+    from cildrive.training.config import load_config
+    from cildrive.training.train import train
+
+    lines: list[str] = []
+    threads = torch.get_num_threads()
+    try:
+        train([data], load_config("cpu", (*sets, "train.threads=1")), out, progress=False,
+              say=lines.append)
+    finally:
+        torch.set_num_threads(threads)
+    return "\n".join(lines)
+
+
 def _metrics(out: Path) -> list[dict[str, str]]:
     with (out / "metrics.csv").open(newline="") as f:
         return list(csv.DictReader(f))
@@ -96,7 +112,7 @@ def test_two_processes_train_like_one_at_the_same_global_batch(
         synthetic_dataset: Path, tmp_path: Path, branching: str) -> None:
     sets = (*SAME_RUN, f"model.branching={branching}")
     one, two = tmp_path / "one", tmp_path / "two"
-    assert "on cpu, precision" in _train_cli(synthetic_dataset, sets, one, 1)
+    assert "on cpu, precision" in _train_here(synthetic_dataset, sets, one)
     stdout = _train_cli(synthetic_dataset, sets, two, 2)
     assert "x 2 processes" in stdout
     assert stdout.count(f"wrote {two / 'best.pt'}") == 1  # rank 0 alone writes

@@ -10,7 +10,10 @@ a small sideways and heading offset, and either direction (50/50). A draw is kep
 - the footprint is more than ``obstacle_margin_m`` from every obstacle's footprint;
 - the footprint stretched ``zone_clearance_m`` forward does not touch an intersection
   zone (so a run never starts inside a zone or just before one, where the driving
-  purpose would already have to be the turn).
+  purpose would already have to be the turn);
+- the footprint is more than ``agent_margin_m`` from the path any moving agent sweeps
+  (a car standing still at the start cannot get out of the way of a pedestrian that
+  walks into it: no driver could avoid that crash).
 
 Otherwise it is drawn again, at most ``max_tries`` times, then a :class:`SceneError`.
 Every try takes the same draws from the generator (three uniforms, then two standard
@@ -35,6 +38,7 @@ from cildrive.sim.vehicle import VehicleParams
 EDGE_MARGIN_M = 0.3  # footprint to the drivable area's edge, at least [m]
 OBSTACLE_MARGIN_M = 1.0  # footprint to any obstacle, more than [m]
 ZONE_CLEARANCE_M = 6.0  # free of intersection zones ahead of the front bumper [m]
+AGENT_MARGIN_M = 6.0  # footprint to the path a moving agent sweeps, more than [m]
 MAX_TRIES = 1000  # draws before giving up
 NOISE_CLIP_STD = 3.0  # sideways and heading offsets are clipped to this many std
 
@@ -57,12 +61,18 @@ class RoadStarts:
         obstacle_margin_m: float = OBSTACLE_MARGIN_M,
         zone_clearance_m: float = ZONE_CLEARANCE_M,
         max_tries: int = MAX_TRIES,
+        agent_margin_m: float = AGENT_MARGIN_M,
     ) -> None:
         self.scene = scene
         self.vehicle = vehicle = vehicle or VehicleParams()
         self.edge_margin_m = non_negative(edge_margin_m, "edge_margin_m")
         self.obstacle_margin_m = non_negative(obstacle_margin_m, "obstacle_margin_m")
         self.zone_clearance_m = non_negative(zone_clearance_m, "zone_clearance_m")
+        self.agent_margin_m = non_negative(agent_margin_m, "agent_margin_m")
+        self.sweeps = shapely.union_all([
+            shapely.LineString(a.path).buffer(0.5 * max(a.length_m, a.width_m))
+            for a in scene.agents])
+        shapely.prepare(self.sweeps)
         self.max_tries = integer(max_tries, "max_tries", low=1)
         self.inside = scene.drivable.buffer(-edge_margin_m) if edge_margin_m else scene.drivable
         shapely.prepare(self.inside)
@@ -102,7 +112,7 @@ class RoadStarts:
         return Polygon(transform_points(self._body, x, y, yaw))
 
     def rejection(self, x: float, y: float, yaw: float) -> str | None:
-        """Why a pose is not a valid start ("edge", "obstacle", "zone"), or None."""
+        """Why a pose is not a valid start ("edge", "obstacle", "zone", "agent"), or None."""
         body = self.footprint(x, y, yaw)
         if not self.inside.covers(body):
             return "edge"
@@ -112,6 +122,8 @@ class RoadStarts:
         if self.scene.intersections and self.zones.intersects(
                 Polygon(transform_points(self._reach, x, y, yaw))):
             return "zone"
+        if self.scene.agents and shapely.dwithin(self.sweeps, body, self.agent_margin_m):
+            return "agent"
         return None
 
     # ----------------------------------------------------------------------- sampling
@@ -134,8 +146,9 @@ class RoadStarts:
             yaw = math.atan2(math.sin(yaw), math.cos(yaw))
             if self.rejection(x, y, yaw) is None:
                 return x, y, yaw, self.road_ids[k]
-        raise SceneError(f"scene {self.scene.name!r}: no road pose clear of obstacles and "
-                         f"intersection zones after {self.max_tries} tries", key="roads")
+        raise SceneError(f"scene {self.scene.name!r}: no road pose clear of obstacles, "
+                         f"intersection zones and agents' paths after {self.max_tries} tries",
+                         key="roads")
 
     def _point(self, k: int, u: float) -> tuple[float, float, float]:
         """The point at share ``u`` of road ``k``'s usable length, and the tangent there."""
