@@ -1,0 +1,61 @@
+#!/usr/bin/env bash
+# Issue 13's policy study, as run on 2026-12-18 (docs/training.md, "Learned speed"): a
+# generalist policy with a target-speed head on the two built-in dynamic scenes, five
+# DAgger rounds, the round picked on validation seeds (1,550,000 and 1,550,001: the
+# cildrive-v2-val dynamic split's), then the test on the cildrive-v2 dynamic split's
+# seeds (1,050,000 and 1,050,001) and that split itself. Each step is skipped when its
+# output exists, so a stopped study resumes. About 90 minutes on two CPU cores.
+# One difference from the run reported in issue 13's note: there, DAgger round 1 was
+# collected with a first round-0 policy trained before optim.target_speed_yield_weight
+# existed (an unweighted L1, which never predicted a stop); this script uses the weighted
+# round 0 throughout, so its numbers can differ.
+#
+#   bash benchmarks/dynamic_policy.sh OUT_DIR
+set -euo pipefail
+O=${1:?usage: dynamic_policy.sh OUT_DIR}; mkdir -p "$O/data" "$O/train" "$O/eval"
+C="python -m cildrive"
+BOTH="--scene narrow_track_dynamic --scene parking_lot_dynamic"
+SET="--config generalist --set model.target_speed=true"
+log() { echo "[$(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)] $*"; }
+
+# round 0: 60 expert episodes per scene (60 % with steering noise), 3 epochs
+[ -f "$O/data/expert.h5" ] || { log expert; $C collect $BOTH --episodes 60 --seed 0 \
+  --noise-probability 0.6 --workers 2 --batch-size 25 --out "$O/data/expert.h5" --no-progress; }
+[ -f "$O/train/round0/best.pt" ] || { log round0; $C train --data "$O/data/expert.h5" $SET \
+  --epochs 3 --out "$O/train/round0" --no-progress; }
+# rounds 1 to 5: the last round's policy drives, the expert labels; fine-tune 1 epoch on
+# everything so far (rounds 1 and 2 on both scenes, then the lot only, where it crashed)
+data=("$O/data/expert.h5")
+for k in 1 2 3 4 5; do
+  prev=$O/train/round$((k - 1))/best.pt
+  case $k in 1) where="$BOTH"; n=30;; 2) where="$BOTH"; n=40;;
+              *) where="--scene parking_lot_dynamic"; n=60;; esac
+  [ -f "$O/data/dagger$k.h5" ] || { log dagger$k; $C collect $where --episodes $n --seed $k \
+    --checkpoint "$prev" --workers 2 --batch-size 20 --out "$O/data/dagger$k.h5" --no-progress; }
+  data+=("$O/data/dagger$k.h5")
+  extra=(); [ $k -lt 5 ] || extra=(--set data.samples_per_epoch=120000)
+  [ -f "$O/train/round$k/best.pt" ] || { log round$k; $C train --data "${data[@]}" $SET \
+    --set train.init_from="$prev" "${extra[@]}" --epochs 1 --out "$O/train/round$k" --no-progress; }
+done
+# validation: 50 runs per scene and round
+for k in 0 1 2 3 4 5; do
+  for s in narrow_track_dynamic parking_lot_dynamic; do
+    seed=$([ $s = narrow_track_dynamic ] && echo 1550000 || echo 1550001)
+    d=$O/eval/val_round${k}_$s
+    [ -f "$d/report.json" ] || $C evaluate --checkpoint "$O/train/round$k/best.pt" --scene $s \
+      --runs 50 --seed $seed --batch-size 25 --out "$d" --no-progress
+  done
+done
+# the test, for the round with the fewest validation crashes (then the most successes)
+R=${ROUND:-round5}
+for s in narrow_track_dynamic parking_lot_dynamic; do
+  seed=$([ $s = narrow_track_dynamic ] && echo 1050000 || echo 1050001)
+  [ -f "$O/eval/test_${R}_policy_$s/report.json" ] || $C evaluate --checkpoint \
+    "$O/train/$R/best.pt" --scene $s --runs 100 --seed $seed --batch-size 25 \
+    --out "$O/eval/test_${R}_policy_$s" --no-progress
+  [ -f "$O/eval/test_${R}_expert_$s/report.json" ] || $C evaluate --driver expert --scene $s \
+    --runs 100 --seed $seed --batch-size 25 --out "$O/eval/test_${R}_expert_$s" --no-progress
+done
+[ -f "$O/bench_$R/benchmark.json" ] || $C benchmark --checkpoint "$O/train/$R/best.pt" \
+  --suite cildrive-v2 --splits dynamic --out "$O/bench_$R" --no-progress
+log done
