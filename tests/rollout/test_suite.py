@@ -240,9 +240,10 @@ def test_v2_keeps_v1s_splits_and_adds_a_frozen_dynamic_split() -> None:
     for suite in (CILDRIVE_V2, CILDRIVE_V2_VAL):
         dyn = suite.split("dynamic")
         assert [s.name for s in suite.splits][-1] == "dynamic"
-        got = {r.name: scene_digest(r.build())[:16] for r in dyn.scenes}
+        built = {r.name: r.build() for r in dyn.scenes}
+        got = {name: scene_digest(sc)[:16] for name, sc in built.items()}
         assert got == DYNAMIC_DIGESTS[suite.name]
-        assert all(r.build().agents for r in dyn.scenes)  # every scene has moving agents
+        assert all(sc.agents for sc in built.values())  # every scene has moving agents
     assert CILDRIVE_V2.split("dynamic").runs == 140 and CILDRIVE_V2_VAL.split("dynamic").runs == 64
 
 
