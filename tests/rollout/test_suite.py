@@ -3,6 +3,8 @@ the reserved generator seeds, the dusk appearance; a slow check that the expert 
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,10 +16,14 @@ from cildrive.rollout.suite import (
     CILDRIVE_V1_VAL,
     CILDRIVE_V2,
     CILDRIVE_V2_VAL,
+    CILDRIVE_V3,
+    CILDRIVE_V3_VAL,
     EVAL_SEEDS,
     SUITES,
+    Suite,
     get_suite,
 )
+from cildrive.sim.builtin import builtin_scene
 from cildrive.sim.camera import Appearance, AppearanceStyle
 from cildrive.sim.config import SimConfig, StartMode
 from cildrive.sim.generator import TEST_GENERATOR_SEEDS, VALIDATION_GENERATOR_SEEDS
@@ -89,7 +95,8 @@ def test_splits_runs_and_order() -> None:
         assert (len(s.scenes), s.runs_per_scene) == RUNS[s.name]
         assert 140 <= s.runs <= 144
     assert SUITES == {"cildrive-v1": CILDRIVE_V1, "cildrive-v1-val": CILDRIVE_V1_VAL,
-                      "cildrive-v2": CILDRIVE_V2, "cildrive-v2-val": CILDRIVE_V2_VAL}
+                      "cildrive-v2": CILDRIVE_V2, "cildrive-v2-val": CILDRIVE_V2_VAL,
+                      "cildrive-v3": CILDRIVE_V3, "cildrive-v3-val": CILDRIVE_V3_VAL}
     assert CILDRIVE_V1.version == 1
 
 
@@ -231,20 +238,40 @@ DYNAMIC_DIGESTS = {
         "narrow_track_seed900016_agents": "b5b5ca6a6cb0906a",
         "narrow_track_seed900017_agents": "45676980d486a655"},
 }
+# cildrive-v3: v2 with today's narrow_track_dynamic (its slow car ahead); all else as v2
+V3_NARROW_TRACK_DYNAMIC = "1951a7764befff04"
+for _name in ("cildrive-v2", "cildrive-v2-val"):
+    DYNAMIC_DIGESTS[_name.replace("v2", "v3")] = {
+        **DYNAMIC_DIGESTS[_name], "narrow_track_dynamic": V3_NARROW_TRACK_DYNAMIC}
 
 
-def test_v2_keeps_v1s_splits_and_adds_a_frozen_dynamic_split() -> None:
-    assert CILDRIVE_V2.splits[:4] == CILDRIVE_V1.splits  # the same objects: v1 as it was
-    assert CILDRIVE_V2_VAL.splits[:4] == CILDRIVE_V1_VAL.splits
-    assert CILDRIVE_V2.version == CILDRIVE_V2_VAL.version == 2
-    for suite in (CILDRIVE_V2, CILDRIVE_V2_VAL):
-        dyn = suite.split("dynamic")
-        assert [s.name for s in suite.splits][-1] == "dynamic"
+@pytest.mark.parametrize(("suite", "val", "version"),
+                         [(CILDRIVE_V2, CILDRIVE_V2_VAL, 2), (CILDRIVE_V3, CILDRIVE_V3_VAL, 3)])
+def test_v2_and_v3_keep_v1s_splits_and_add_a_frozen_dynamic_split(
+        suite: Suite, val: Suite, version: int) -> None:
+    assert suite.splits[:4] == CILDRIVE_V1.splits  # the same objects: v1 as it was
+    assert val.splits[:4] == CILDRIVE_V1_VAL.splits
+    assert suite.version == val.version == version
+    for one in (suite, val):
+        dyn = one.split("dynamic")
+        assert [s.name for s in one.splits][-1] == "dynamic"
         built = {r.name: r.build() for r in dyn.scenes}
         got = {name: scene_digest(sc)[:16] for name, sc in built.items()}
-        assert got == DYNAMIC_DIGESTS[suite.name]
+        assert got == DYNAMIC_DIGESTS[one.name]
         assert all(sc.agents for sc in built.values())  # every scene has moving agents
-    assert CILDRIVE_V2.split("dynamic").runs == 140 and CILDRIVE_V2_VAL.split("dynamic").runs == 64
+        assert dyn.runs == (140 if one is suite else 64)
+
+
+def test_v3_differs_from_v2_only_in_the_slow_car_ahead() -> None:
+    old = CILDRIVE_V2.split("dynamic").scenes[0].build()
+    new = CILDRIVE_V3.split("dynamic").scenes[0].build()
+    assert new == builtin_scene("narrow_track_dynamic")
+    assert [a.id for a in new.agents] == [*(a.id for a in old.agents), "slow_car"]
+    assert new.agents[:len(old.agents)] == old.agents
+    assert dataclasses.replace(new, agents=old.agents, description=old.description) == old
+    v2, v3 = CILDRIVE_V2.split("dynamic"), CILDRIVE_V3.split("dynamic")
+    assert (v2.seed, v2.runs_per_scene, v2.scenes[1:]) == (v3.seed, v3.runs_per_scene,
+                                                           v3.scenes[1:])
 
 
 def test_v2s_dynamic_seeds_are_reserved_and_unshared() -> None:

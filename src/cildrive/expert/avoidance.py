@@ -50,6 +50,7 @@ log = logging.getLogger(__name__)
 
 MARGIN_SCALES = (1.0, 0.75, 0.5, 0.25, 0.0)  # tried in order when room is short
 OUTLINE_STEP_M = 0.25  # obstacle outlines are densified to this spacing [m]
+EDGE_CACHE_ROUTES = 64  # routes whose drivable bounds per station are remembered
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -132,6 +133,10 @@ class ObstacleMap:
         self.tree = shapely.STRtree(self.geoms) if self.obstacles else None
         self.drivable = scene.drivable
         self._outlines: dict[int, np.ndarray] = {}
+        # drivable bounds of the body at stations of recent routes (the area is static;
+        # a pass re-plans the same stations every step): id(route) -> (route, bounds)
+        self._edge_cache: dict[int, tuple[Route, dict[tuple[float, float, float, float],
+                                                       tuple[float, float]]]] = {}
 
     def outline(self, k: int) -> np.ndarray:
         """Densified outline points (M, 2) of obstacle ``k``."""
@@ -143,22 +148,41 @@ class ObstacleMap:
     def profile(self, route: Route, vehicle: VehicleParams, config: AvoidanceConfig
                 ) -> AvoidanceProfile:
         """The avoidance zones along ``route`` (see the module docstring)."""
-        if self.tree is None:
-            return self._profile((), config)
+        return self._profile(self.zones(route, vehicle, config), config)
+
+    def zones(self, route: Route, vehicle: VehicleParams, config: AvoidanceConfig,
+              lo_m: float = 0.0, hi_m: float = math.inf,
+              extra: tuple[tuple[str, np.ndarray], ...] = ()) -> tuple[Zone, ...]:
+        """The zones of the stations of ``route`` between ``lo_m`` and ``hi_m`` [m], with
+        the scene's obstacles and ``extra`` ones: (id, outline points (M, 2)) each, such as
+        the ground a moving agent will sweep (:mod:`cildrive.expert.passing`)."""
         hw = 0.5 * vehicle.width_m
         reach = hw + config.margin_m
         back = vehicle.rear_overhang_m + config.clear_behind_m
         front = vehicle.length_m - vehicle.rear_overhang_m + config.clear_ahead_m
-        near = self.tree.query(LineString(route.points), predicate="dwithin",
-                               distance=reach + max(back, front))
-        if near.size == 0:
-            return self._profile((), config)
-        near = np.sort(near)
-        outlines = [self.outline(int(k)) for k in near]
-        pts = np.concatenate(outlines)
-        first = np.concatenate([[0], np.cumsum([len(o) for o in outlines])[:-1]])
         step = config.station_step_m
         stations = np.arange(0.0, route.length_m + 1e-9, step)
+        if lo_m > 0.0 or hi_m < route.length_m:
+            stations = stations[(stations >= lo_m) & (stations <= hi_m)]
+        if stations.size == 0:
+            return ()
+        ids: list[str] = []
+        outlines: list[np.ndarray] = []
+        if self.tree is not None:
+            i0, i1 = np.searchsorted(route.arc_m, [stations[0], stations[-1]])
+            piece = route.points[max(int(i0) - 1, 0): int(i1) + 1]
+            line = LineString(piece) if len(piece) >= 2 else shapely.Point(piece[0])
+            near = np.sort(self.tree.query(line, predicate="dwithin",
+                                           distance=reach + max(back, front)))
+            ids = [self.obstacles[int(k)].id for k in near]
+            outlines = [self.outline(int(k)) for k in near]
+        for name, points in extra:
+            ids.append(name)
+            outlines.append(np.asarray(points, np.float64).reshape(-1, 2))
+        if not outlines:
+            return ()
+        pts = np.concatenate(outlines)
+        first = np.concatenate([[0], np.cumsum([len(o) for o in outlines])[:-1]])
         xy, tangent, normal = _frames(route, stations)
         # Outline points in each station's vehicle frame (K, M): rear axle on the path,
         # heading along it.
@@ -169,9 +193,8 @@ class ObstacleMap:
         lo = np.minimum.reduceat(np.where(seen, y_loc, np.inf), first, axis=1)  # (K, J)
         hi = np.maximum.reduceat(np.where(seen, y_loc, -np.inf), first, axis=1)
         blocked = ((lo - reach < 0.0) & (hi + reach > 0.0)).any(axis=1)
-        zones = [self._zone(route, stations, lo, hi, near, k0, k1, hw, back, front, config)
-                 for k0, k1 in _runs(blocked)]
-        return self._profile(tuple(zones), config)
+        return tuple(self._zone(route, stations, lo, hi, ids, k0, k1, hw, back, front, config)
+                     for k0, k1 in _runs(blocked))
 
     @staticmethod
     def _profile(zones: tuple[Zone, ...], config: AvoidanceConfig) -> AvoidanceProfile:
@@ -182,7 +205,24 @@ class ObstacleMap:
     def _edges(self, route: Route, s: np.ndarray, back: float, front: float, probe_m: float
                ) -> np.ndarray:
         """Drivable lateral bounds (K, 2) [right, left] of the body at stations ``s``: the
-        tightest over probes across it from its rear to its front."""
+        tightest over probes across it from its rear to its front (remembered per route
+        and station)."""
+        entry = self._edge_cache.get(id(route))
+        if entry is None or entry[0] is not route:
+            if len(self._edge_cache) >= EDGE_CACHE_ROUTES:
+                self._edge_cache.pop(next(iter(self._edge_cache)))
+            entry = self._edge_cache[id(route)] = (route, {})
+        known = entry[1]
+        keys = [(float(v), back, front, probe_m) for v in s]
+        todo = [i for i, k in enumerate(keys) if k not in known]
+        if todo:
+            fresh = self._probe_edges(route, s[todo], back, front, probe_m)
+            for i, row in zip(todo, fresh, strict=True):
+                known[keys[i]] = (float(row[0]), float(row[1]))
+        return np.array([known[k] for k in keys], dtype=np.float64).reshape(-1, 2)
+
+    def _probe_edges(self, route: Route, s: np.ndarray, back: float, front: float,
+                     probe_m: float) -> np.ndarray:
         xy, tangent, normal = _frames(route, s)
         out = np.zeros((s.size, 2))
         out[:, 0], out[:, 1] = -np.inf, np.inf
@@ -198,14 +238,14 @@ class ObstacleMap:
         return out
 
     def _zone(self, route: Route, stations: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-              near: np.ndarray, k0: int, k1: int, hw: float, back: float, front: float,
+              names: list[str], k0: int, k1: int, hw: float, back: float, front: float,
               cfg: AvoidanceConfig) -> Zone:
         """One blocked stretch of stations k0..k1: its side and offset."""
         ks = np.arange(k0, k1 + 1)
         edges = self._edges(route, stations[ks], back, front, cfg.probe_m)
         full = hw + cfg.margin_m
         hit = ((lo[ks] - full < 0.0) & (hi[ks] + full > 0.0)).any(axis=0)
-        ids = tuple(sorted(self.obstacles[int(near[j])].id for j in np.flatnonzero(hit)))
+        ids = tuple(sorted(names[j] for j in np.flatnonzero(hit)))
         for scale in MARGIN_SCALES:
             reach = hw + scale * cfg.margin_m
             e = scale * cfg.edge_margin_m

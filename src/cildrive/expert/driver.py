@@ -21,7 +21,9 @@ Per vehicle and control step:
    :data:`cildrive.core.units.FULL_LOCK_WHEEL_DEG`); normalised by full lock;
 5. target speed from the normalised steering (:mod:`cildrive.expert.speed`);
 6. in a scene with moving agents, at most the speed that leaves room to stop for one in or
-   entering the path (:mod:`cildrive.expert.yielding`).
+   entering the path (:mod:`cildrive.expert.yielding`); before step 3, a slow or stopped
+   agent ahead, or one coming the other way, is passed where there is room: it joins the
+   obstacles of step 3 and is not yielded to (:mod:`cildrive.expert.passing`).
 
 See docs/expert.md.
 """
@@ -38,6 +40,7 @@ from cildrive.core.checks import finite, non_negative, positive
 from cildrive.core.config import build, check
 from cildrive.core.outcomes import Outcome
 from cildrive.expert.avoidance import AvoidanceConfig, AvoidanceProfile, ObstacleMap
+from cildrive.expert.passing import PassConfig, Passing, PassPlan
 from cildrive.expert.pure_pursuit import (
     lookahead_distance,
     lookahead_point,
@@ -63,7 +66,8 @@ PROJECT_AHEAD_M = 8.0
 @dataclass(frozen=True, kw_only=True)
 class ExpertConfig:
     """How the expert drives. ``avoidance=None`` drives the route blind to obstacles,
-    ``yielding=None`` blind to moving agents."""
+    ``yielding=None`` blind to moving agents, ``passing=None`` never passes one (it
+    follows or waits; passing needs avoidance and yielding on)."""
 
     lookahead_base_m: float = 2.5  # Ld0
     lookahead_gain_s: float = 0.4  # k: Ld grows by k metres per m/s
@@ -72,6 +76,7 @@ class ExpertConfig:
     avoidance: AvoidanceConfig | None = field(default_factory=AvoidanceConfig)
     speed: SpeedRule = field(default_factory=SpeedRule)
     yielding: YieldConfig | None = field(default_factory=YieldConfig)  # None: blind to agents
+    passing: PassConfig | None = field(default_factory=PassConfig)  # None: never passes
 
     def __post_init__(self) -> None:
         positive(self.lookahead_base_m, "expert.lookahead_base_m")
@@ -85,6 +90,8 @@ class ExpertConfig:
         check(isinstance(self.speed, SpeedRule), "expert.speed", "must be a SpeedRule")
         check(self.yielding is None or isinstance(self.yielding, YieldConfig),
               "expert.yielding", "must be a YieldConfig or None")
+        check(self.passing is None or isinstance(self.passing, PassConfig),
+              "expert.passing", "must be a PassConfig or None")
 
     @classmethod
     def from_dict(cls, values: dict[str, Any]) -> ExpertConfig:
@@ -119,8 +126,14 @@ class ExpertDriver:
         self.slots: dict[int, _Slot] = {}
         self.lookahead_xy = np.zeros((0, 2))
         self.shift_m = np.zeros(0)
-        self.yielding = (None if self.config.yielding is None else Yielding(
-            self.vehicle, self.config.yielding, self.config.speed.cruise_speed_mps))
+        cfg = self.config
+        self.yielding = (None if cfg.yielding is None else Yielding(
+            self.vehicle, cfg.yielding, cfg.speed.cruise_speed_mps))
+        self.passing = (None if cfg.passing is None or cfg.yielding is None
+                        or cfg.avoidance is None else Passing(
+            self.vehicle, cfg.passing, cfg.avoidance, cfg.yielding, self.obstacles,
+            cfg.speed.cruise_speed_mps))
+        self.plans: dict[int, PassPlan] = {}  # this step's pass plan of each slot
 
     def reset(self, slot: int, plan: Plan, rng: np.random.Generator | None = None) -> None:
         """Give ``slot`` a new plan (a new episode); the expert draws no random numbers."""
@@ -129,6 +142,8 @@ class ExpertDriver:
         profile = (self.obstacles.profile(path, self.vehicle, cfg.avoidance)
                    if cfg.avoidance is not None else AvoidanceProfile(()))
         self.slots[int(slot)] = _Slot(plan, path, profile)
+        if self.passing is not None:
+            self.passing.reset(slot)
 
     def path(self, slot: int) -> Route:
         """The path ``slot`` pursues: its route with the corners rounded."""
@@ -150,6 +165,7 @@ class ExpertDriver:
         out = np.zeros((n, 2))
         targets = poses[:, :2].copy()
         self.shift_m = np.zeros(n)
+        self.plans = {}
         live = np.zeros(n, dtype=bool)
         for i in range(n):
             route = batch.routes[i]
@@ -161,7 +177,12 @@ class ExpertDriver:
                 st = self.slots[i]
             st.progress_m, _ = st.path.project(
                 poses[i, :2], st.progress_m - PROJECT_BACK_M, st.progress_m + PROJECT_AHEAD_M)
-            targets[i], self.shift_m[i] = self._target(st, poses[i], float(speeds[i]))
+            profile = st.profile
+            if batch.agents is not None and self.passing is not None:
+                pp = self.passing.plan(i, batch.agents, st.path, st.progress_m,
+                                       float(batch.time_s[i]), st.profile)
+                self.plans[i], profile = pp, pp.profile
+            targets[i], self.shift_m[i] = self._target(st, poses[i], float(speeds[i]), profile)
             live[i] = True
         self.lookahead_xy = targets
         if live.any():
@@ -174,8 +195,11 @@ class ExpertDriver:
             if batch.agents is not None and self.yielding is not None:  # 6. moving agents
                 for i in np.flatnonzero(live).tolist():
                     st = self.slots[i]
-                    cap = self.yielding.speed_cap(i, batch.agents, st.path, st.progress_m,
-                                                  float(batch.time_s[i]))
+                    plan = self.plans.get(i)
+                    cap = self.yielding.speed_cap(
+                        i, batch.agents, st.path, st.progress_m, float(batch.time_s[i]),
+                        skip=frozenset() if plan is None else plan.passed,
+                        widen_m=(0.0, 0.0) if plan is None else plan.widen_m)
                     out[i, 1] = min(out[i, 1], cap)
         return out
 
@@ -185,23 +209,25 @@ class ExpertDriver:
         progress ``progress_m`` along :meth:`path` given (for tests)."""
         st = self.slots[int(slot)]
         st.progress_m = float(progress_m)
-        target, _ = self._target(st, np.asarray(pose, dtype=np.float64), float(speed_mps))
+        target, _ = self._target(st, np.asarray(pose, dtype=np.float64), float(speed_mps),
+                                 st.profile)
         p = self.vehicle
         delta = float(pure_pursuit_delta(pose, target, p.wheelbase_m))
         steer = float(wheel_from_delta(delta, p.steering_ratio, p.max_steer_wheel_rad)
                       ) / p.max_steer_wheel_rad
         return steer, float(self.config.speed.target(steer))
 
-    def _target(self, st: _Slot, pose: np.ndarray, speed_mps: float) -> tuple[np.ndarray, float]:
-        """The (shifted) look-ahead point of one vehicle, and its shift [m]."""
+    def _target(self, st: _Slot, pose: np.ndarray, speed_mps: float,
+                profile: AvoidanceProfile) -> tuple[np.ndarray, float]:
+        """The (shifted, by ``profile``) look-ahead point of one vehicle, and its shift [m]."""
         cfg = self.config
         route = st.path
         ld = float(lookahead_distance(speed_mps, cfg.lookahead_base_m, cfg.lookahead_gain_s,
                                       cfg.lookahead_max_m))
         point, s_look = lookahead_point(route, pose[:2], st.progress_m, ld)
-        if cfg.avoidance is None or not st.profile.zones:
+        if cfg.avoidance is None or not profile.zones:
             return point, 0.0
-        shift = st.profile.shift(st.progress_m, s_look)
+        shift = profile.shift(st.progress_m, s_look)
         if shift == 0.0:
             return point, 0.0
         k = min(int(np.searchsorted(route.arc_m, s_look)), len(route.arc_m) - 1)

@@ -11,6 +11,8 @@ For each vehicle and control step (:meth:`Yielding.speed_cap`):
 3. Driving on at the cruise speed, the car's body would cover that point of the path
    from ``time_margin_s`` before its front reaches it to ``time_margin_s`` after its rear
    has passed it. If the agent is in the path at such a time, it is a conflict.
+   An agent wholly behind the rear bumper (in line with the car) is left out: braking
+   would not keep clear of it.
 4. The car must then stop ``stop_gap_m`` before the nearest conflict (less the agent's
    radius): the speed cap is ``sqrt(2 * decel_mps2 * room)``, zero without room. It
    drives on at the speed rule's pace once no conflict is left (the agent has crossed,
@@ -18,7 +20,9 @@ For each vehicle and control step (:meth:`Yielding.speed_cap`):
 
 Judging conflicts by the cruise speed rather than the current one keeps the decision from
 flickering: a car that has stopped waits until going on *at cruise* would be safe.
-The expert never passes a moving agent; it follows or waits.
+Agents moving along the path (a slow or stopped one ahead, or one coming the other way)
+are passed where there is room (:mod:`cildrive.expert.passing`); the caps here then leave
+them out and watch the others over the wider strip the car drives on.
 """
 
 from __future__ import annotations
@@ -65,31 +69,46 @@ class Yielding:
         self.last_conflict: dict[int, tuple[str, float] | None] = {}  # for tests and plots
 
     def speed_cap(self, slot: int, agents: AgentWorld, path: Route, progress_m: float,
-                  now_s: float) -> float:
+                  now_s: float, skip: frozenset[str] = frozenset(),
+                  widen_m: tuple[float, float] = (0.0, 0.0)) -> float:
         """The highest target speed [m/s] that leaves room to stop for agents (inf: none
-        in the way) for the vehicle in ``slot``, at ``progress_m`` along ``path``."""
+        in the way) for the vehicle in ``slot``, at ``progress_m`` along ``path``.
+
+        The agents in ``skip`` are being passed (:mod:`cildrive.expert.passing`) and are
+        not yielded to; ``widen_m`` (right, left) [m] stretches the path's corridor
+        sideways over the offsets the car drives at while it passes them."""
         cfg, veh = self.config, self.vehicle
         front_m = veh.length_m - veh.rear_overhang_m  # rear axle to the front bumper
         s_front = progress_m + front_m
-        window = _window(path, progress_m - veh.rear_overhang_m, s_front + cfg.look_m)
+        window = path_window(path, progress_m - veh.rear_overhang_m, s_front + cfg.look_m)
         best, who = math.inf, None
         corridor = 0.5 * veh.width_m + cfg.lateral_margin_m
+        k = min(int(np.searchsorted(path.arc_m, progress_m)), len(path.arc_m) - 1)
+        base = np.array([np.interp(progress_m, path.arc_m, path.points[:, 0]),
+                         np.interp(progress_m, path.arc_m, path.points[:, 1])])
+        ahead = np.array([math.cos(path.headings_rad[k]), math.sin(path.headings_rad[k])])
         for j, track in enumerate(agents.tracks):
             agent = track.agent
+            if agent.id in skip:
+                continue
+            # wholly behind the rear bumper, in line: braking would not help (a slow car
+            # just passed, a walker who crossed behind)
+            rel = agents.poses[slot, j, :2] - base
+            x_rel = rel[0] * ahead[0] + rel[1] * ahead[1]
+            y_rel = rel[1] * ahead[0] - rel[0] * ahead[1]
+            if x_rel + track.radius_m < -veh.rear_overhang_m and \
+                    abs(y_rel) <= corridor + track.radius_m + 1.0:
+                continue
             # too far from the stretch ahead to reach it within the horizon at top speed
             reach = corridor + track.radius_m + cfg.horizon_s * max(agent.speeds_mps) + 1.0
             gap = np.linalg.norm(window[0] - agents.poses[slot, j, :2], axis=1).min()
             if gap > reach:
                 continue
-            if agents.started(slot)[j]:
-                elapsed = (agents.steps[slot] - agents.start_step[slot, j]) * agents.dt
-                future = elapsed + self.taus
-            else:
-                future = self.taus - max(agent.start_after_s - now_s, 0.0)
-            poses, _ = track.pose(np.where(future > 0.0, future, np.nan))
-            arc, lateral = _project(window, poses[:, :2])
+            poses = future_poses(agents, slot, j, now_s, self.taus)
+            arc, lateral = project_onto(window, poses[:, :2])
             r = track.radius_m
-            inside = (np.abs(lateral) <= corridor + r) & (
+            inside = (lateral >= widen_m[0] - corridor - r) & (
+                lateral <= widen_m[1] + corridor + r) & (
                 arc >= progress_m - veh.rear_overhang_m - r)
             if not inside.any():
                 continue
@@ -109,7 +128,21 @@ class Yielding:
         return math.sqrt(2.0 * cfg.decel_mps2 * room) if room > 0.0 else 0.0
 
 
-def _window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarray]:
+def future_poses(agents: AgentWorld, slot: int, j: int, now_s: float, taus: np.ndarray
+                 ) -> np.ndarray:
+    """Poses (T, 3) of agent ``j`` of episode ``slot`` at ``taus`` (T,) seconds from now.
+    An agent not started yet is taken to start as soon as its time trigger allows."""
+    track = agents.tracks[j]
+    if agents.started(slot)[j]:
+        elapsed = (agents.steps[slot] - agents.start_step[slot, j]) * agents.dt
+        future = elapsed + taus
+    else:
+        future = taus - max(track.agent.start_after_s - now_s, 0.0)
+    poses, _ = track.pose(np.where(future > 0.0, future, np.nan))
+    return poses
+
+
+def path_window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarray]:
     """The path's points (K, 2) and arc lengths (K,) between ``lo_m`` and ``hi_m``."""
     arc = path.arc_m
     i0 = min(max(int(np.searchsorted(arc, lo_m)) - 1, 0), len(arc) - 2)
@@ -126,7 +159,7 @@ def _window(path: Route, lo_m: float, hi_m: float) -> tuple[np.ndarray, np.ndarr
     return pts, s
 
 
-def _project(window: tuple[np.ndarray, np.ndarray], xy: np.ndarray
+def project_onto(window: tuple[np.ndarray, np.ndarray], xy: np.ndarray
              ) -> tuple[np.ndarray, np.ndarray]:
     """Arc length (M,) and signed lateral offset (M,) of points (M, 2) on the window."""
     pts, arc = window

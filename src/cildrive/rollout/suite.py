@@ -23,7 +23,7 @@ from typing import Any
 
 from cildrive.core.errors import ConfigError
 from cildrive.rollout.settings import EVALUATION_SEEDS
-from cildrive.sim.builtin import builtin_scene
+from cildrive.sim.builtin import FROZEN_BUILTINS, builtin_scene
 from cildrive.sim.camera import AppearanceStyle
 from cildrive.sim.config import StartMode
 from cildrive.sim.generator import TEST_GENERATOR_SEEDS, VALIDATION_GENERATOR_SEEDS, generate_scene
@@ -42,6 +42,8 @@ SUITE_SIM_SETTINGS: dict[str, Any] = {"start_mode": StartMode.ANYWHERE,
 @dataclass(frozen=True, kw_only=True)
 class SceneRecipe:
     """How to build one scene of a split: ``kind`` is ``builtin`` (``base``),
+    ``frozen_builtin`` (an earlier version of a built-in scene, ``base`` a key of
+    :data:`cildrive.sim.builtin.FROZEN_BUILTINS`),
     ``generated`` (``base`` is the generator kind, ``seed`` its seed), ``redressed``
     (``base`` in ``road`` on ``offroad``), ``dense`` (``base`` with obstacles added by
     seed ``seed`` at ``per_100m``) or ``generated_agents`` (a generated scene with the
@@ -60,6 +62,8 @@ class SceneRecipe:
         """The scene; the same recipe gives the same scene."""
         if self.kind == "builtin":
             return builtin_scene(self.base)
+        if self.kind == "frozen_builtin":
+            return FROZEN_BUILTINS[self.base]()
         if self.kind == "generated":
             assert self.seed is not None
             return generate_scene(self.base, self.seed)
@@ -244,11 +248,12 @@ CILDRIVE_V1_VAL = Suite(
 _DYNAMIC_BUILTINS = ("narrow_track_dynamic", "parking_lot_dynamic")
 
 
-def _dynamic_split(description: str, seeds: range, runs: int, seed: int) -> Split:
+def _dynamic_split(description: str, seeds: range, runs: int, seed: int,
+                   builtins: tuple[SceneRecipe, ...]) -> Split:
     half = len(seeds) // 2
     return Split(
         name="dynamic", description=description,
-        scenes=(*(SceneRecipe(name=b, kind="builtin", base=b) for b in _DYNAMIC_BUILTINS),
+        scenes=(*builtins,
                 *(SceneRecipe(name=f"{kind}_seed{sd}_agents", kind="generated_agents",
                               base=kind, seed=sd)
                   for kind, part in (("parking_lot", seeds[:half]),
@@ -257,27 +262,55 @@ def _dynamic_split(description: str, seeds: range, runs: int, seed: int) -> Spli
         runs_per_scene=runs, seed=seed)
 
 
+# cildrive-v2 pinned narrow_track_dynamic before it had its slow car ahead: that version
+# is kept (frozen_builtin), so v2 stays as released; cildrive-v3 has the current one.
+_V2_BUILTINS = (SceneRecipe(name="narrow_track_dynamic", kind="frozen_builtin",
+                            base="narrow_track_dynamic@cildrive-v2"),
+                SceneRecipe(name="parking_lot_dynamic", kind="builtin",
+                            base="parking_lot_dynamic"))
+_DYNAMIC_RECIPES = tuple(SceneRecipe(name=b, kind="builtin", base=b) for b in _DYNAMIC_BUILTINS)
+_DYNAMIC_TEST = ("the two built-in dynamic scenes, and 4 generated parking lots and 4 "
+                 "generated narrow tracks with two pedestrians and a car crossing their roads")
+_DYNAMIC_VAL = ("the two built-in dynamic scenes (other run seeds), and 3 generated parking "
+                "lots and 3 generated narrow tracks with agents")
+
 CILDRIVE_V2 = Suite(
     name="cildrive-v2", version=2,
     description="cildrive-v1's four splits and a fifth, dynamic: pedestrians and cars "
                 "crossing the roads of the built-in and of generated layouts.",
     splits=(*CILDRIVE_V1.splits, _dynamic_split(
-        "the two built-in dynamic scenes, and 4 generated parking lots and 4 generated "
-        "narrow tracks with two pedestrians and a car crossing their roads",
-        TEST_GENERATOR_SEEDS[20:28], 14, _split_seed(4))),
+        _DYNAMIC_TEST, TEST_GENERATOR_SEEDS[20:28], 14, _split_seed(4), _V2_BUILTINS)),
 )
 CILDRIVE_V2_VAL = Suite(
     name="cildrive-v2-val", version=2,
     description="Validation twin of cildrive-v2: cildrive-v1-val's splits and a dynamic "
                 "split on other generated layouts and run seeds.",
     splits=(*CILDRIVE_V1_VAL.splits, _dynamic_split(
-        "the two built-in dynamic scenes (other run seeds), and 3 generated parking lots "
-        "and 3 generated narrow tracks with agents",
-        VALIDATION_GENERATOR_SEEDS[12:18], 8, _split_seed(4) + VAL_SEED_OFFSET)),
+        _DYNAMIC_VAL, VALIDATION_GENERATOR_SEEDS[12:18], 8, _split_seed(4) + VAL_SEED_OFFSET,
+        _V2_BUILTINS)),
+)
+# cildrive-v3: cildrive-v2 with today's narrow_track_dynamic (a slow car ahead, to follow
+# or pass, beside the crossing pedestrian and car); every other scene, run and seed as v2.
+CILDRIVE_V3 = Suite(
+    name="cildrive-v3", version=3,
+    description="cildrive-v2 with the slow car ahead in narrow_track_dynamic: v1's four "
+                "splits and a dynamic one with pedestrians and cars crossing the roads, and "
+                "a slow car to follow or pass.",
+    splits=(*CILDRIVE_V1.splits, _dynamic_split(
+        _DYNAMIC_TEST, TEST_GENERATOR_SEEDS[20:28], 14, _split_seed(4), _DYNAMIC_RECIPES)),
+)
+CILDRIVE_V3_VAL = Suite(
+    name="cildrive-v3-val", version=3,
+    description="Validation twin of cildrive-v3: cildrive-v2-val with the slow car ahead in "
+                "narrow_track_dynamic.",
+    splits=(*CILDRIVE_V1_VAL.splits, _dynamic_split(
+        _DYNAMIC_VAL, VALIDATION_GENERATOR_SEEDS[12:18], 8, _split_seed(4) + VAL_SEED_OFFSET,
+        _DYNAMIC_RECIPES)),
 )
 
 SUITES: dict[str, Suite] = {s.name: s for s in (CILDRIVE_V1, CILDRIVE_V1_VAL, CILDRIVE_V2,
-                                                CILDRIVE_V2_VAL)}
+                                                CILDRIVE_V2_VAL, CILDRIVE_V3,
+                                                CILDRIVE_V3_VAL)}
 
 
 def get_suite(name: str) -> Suite:

@@ -127,8 +127,28 @@ def _agent(id: str, kind: AgentKind, path: tuple[tuple[float, float], ...], spee
 
 
 def narrow_track_dynamic() -> Scene:
-    """The narrow track with a pedestrian crossing the southern cross road and a car
-    driving across the northern one, each starting as the ego car comes near."""
+    """The narrow track with a pedestrian crossing the southern cross road, a car driving
+    across the northern one, and a slow car ahead on the eastern side of the ring, each
+    starting as the ego car comes near."""
+    walk, drive = AgentKind.PEDESTRIAN, AgentKind.CAR
+    return dataclasses.replace(
+        narrow_track(), name="narrow_track_dynamic",
+        description=("The narrow track with moving agents: a pedestrian crosses the southern "
+                     "cross road (x = 48 m) at y = 15 m, and a car drives across the northern "
+                     "one at y = 46 m, from grass to grass; a slow car drives north at "
+                     "1.5 m/s up the eastern side of the ring (x = 92 m), keeping 1.5 m to "
+                     "the right of its centre line, from y = 8 m to y = 44 m, and stops "
+                     "there. Each starts once the ego car is within 15 m (the crossing car: "
+                     "18 m; the slow car: 20 m)."),
+        agents=(_agent("walker", walk, ((42.0, 15.0), (54.0, 15.0)), 1.3, 15.0),
+                _agent("crossing_car", drive, ((37.0, 46.0), (59.0, 46.0)), 2.0, 18.0),
+                _agent("slow_car", drive, ((93.5, 8.0), (93.5, 44.0)), 1.5, 20.0)),
+    )
+
+
+def _narrow_track_dynamic_as_in_cildrive_v2() -> Scene:
+    """``narrow_track_dynamic`` as the frozen suite cildrive-v2 pinned it (stop 21, before
+    the slow car ahead): the pedestrian and the crossing car only."""
     walk, drive = AgentKind.PEDESTRIAN, AgentKind.CAR
     return dataclasses.replace(
         narrow_track(), name="narrow_track_dynamic",
@@ -167,6 +187,13 @@ BUILTIN_SCENES: dict[str, Callable[[], Scene]] = {
 }
 
 
+# Earlier versions of built-in scenes that a frozen benchmark suite pinned, by
+# ``NAME@SUITE``; not listed among the built-in scenes (cildrive.rollout.suite uses them).
+FROZEN_BUILTINS: dict[str, Callable[[], Scene]] = {
+    "narrow_track_dynamic@cildrive-v2": _narrow_track_dynamic_as_in_cildrive_v2,
+}
+
+
 def builtin_scene(name: str) -> Scene:
     """A built-in scene by name."""
     try:
@@ -180,6 +207,7 @@ def builtin_scene(name: str) -> Scene:
 
 __all__ = [
     "BUILTIN_SCENES",
+    "FROZEN_BUILTINS",
     "LOT_CORNER_CURVATURE_PER_M",
     "LOT_MAX_WIDTH_M",
     "LOT_MIN_WIDTH_M",

@@ -4,8 +4,10 @@ format: cildrive-scene
 version: 1
 name: narrow_track_dynamic
 description: 'The narrow track with moving agents: a pedestrian crosses the southern cross road (x = 48
-  m) at y = 15 m, and a car drives across the northern one at y = 46 m, from grass to grass; each starts
-  once the ego car is within 15 m (the car: 18 m).'
+  m) at y = 15 m, and a car drives across the northern one at y = 46 m, from grass to grass; a slow car
+  drives north at 1.5 m/s up the eastern side of the ring (x = 92 m), keeping 1.5 m to the right of its
+  centre line, from y = 8 m to y = 44 m, and stops there. Each starts once the ego car is within 15 m
+  (the crossing car: 18 m; the slow car: 20 m).'
 nodes:
 - id: n0_1
   xy: [0, 30]
@@ -460,6 +462,18 @@ agents:
   - [59, 46]
   speed: 2
   start: {time: 0, ego_within: 18}
+  repeat: once
+  reverse: false
+  size: [4.4, 1.8]
+  height: 1.5
+  colour: [0.1, 0.3, 0.55]
+- id: slow_car
+  kind: car
+  path:
+  - [93.5, 8]
+  - [93.5, 44]
+  speed: 1.5
+  start: {time: 0, ego_within: 20}
   repeat: once
   reverse: false
   size: [4.4, 1.8]
