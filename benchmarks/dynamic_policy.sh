@@ -4,7 +4,8 @@
 # DAgger rounds, the round picked on validation seeds (1,550,000 and 1,550,001: the
 # cildrive-v2-val dynamic split's), then the test on the cildrive-v2 dynamic split's
 # seeds (1,050,000 and 1,050,001) and that split itself. Each step is skipped when its
-# output exists, so a stopped study resumes. About 90 minutes on two CPU cores.
+# output exists, so a stopped study resumes. About 90 minutes on two CPU cores, and
+# about 45 more for rounds 6 to 9 (below).
 # One difference from the run reported in issue 13's note: there, DAgger round 1 was
 # collected with a first round-0 policy trained before optim.target_speed_yield_weight
 # existed (an unweighted L1, which never predicted a stop); this script uses the weighted
@@ -58,4 +59,59 @@ for s in narrow_track_dynamic parking_lot_dynamic; do
 done
 [ -f "$O/bench_$R/benchmark.json" ] || $C benchmark --checkpoint "$O/train/$R/best.pt" \
   --suite cildrive-v2 --splits dynamic --out "$O/bench_$R" --no-progress
+
+# Rounds 6 to 9 (stop 22): narrow_track_dynamic gained a slow car ahead, which the expert
+# now passes where there is room (or makes way for, when it comes the other way). The
+# round-5 policy had never seen it. Round 6: 40 expert episodes of the new scene (60 %
+# noisy, seed 6) and a DAgger round there with round 5 driving (60 episodes, seed 7); a
+# fine-tune of round 5 on everything, 120,000 frames drawn. Round 7: a DAgger round on the
+# track (80 episodes, seed 8) with round 6 driving; a fine-tune of round 6 over the expert
+# files, lot round 5 and the new track files, every frame once. Rounds 8 and 9: the same
+# with 80 track and 30 lot episodes each (seed k + 1), on all of round 7's files and since.
+[ -f "$O/data/expert_track_slow.h5" ] || { log expert_track_slow; $C collect \
+  --scene narrow_track_dynamic --episodes 40 --seed 6 --noise-probability 0.6 --workers 2 \
+  --batch-size 20 --out "$O/data/expert_track_slow.h5" --no-progress; }
+[ -f "$O/data/dagger6.h5" ] || { log dagger6; $C collect --scene narrow_track_dynamic \
+  --episodes 60 --seed 7 --checkpoint "$O/train/round5/best.pt" --workers 2 --batch-size 20 \
+  --out "$O/data/dagger6.h5" --no-progress; }
+data+=("$O/data/expert_track_slow.h5" "$O/data/dagger6.h5")
+[ -f "$O/train/round6/best.pt" ] || { log round6; $C train --data "${data[@]}" $SET \
+  --set train.init_from="$O/train/round5/best.pt" --set data.samples_per_epoch=120000 \
+  --epochs 1 --out "$O/train/round6" --no-progress; }
+late=("$O/data/expert.h5" "$O/data/dagger5.h5" "$O/data/expert_track_slow.h5" "$O/data/dagger6.h5")
+for k in 7 8 9; do
+  prev=$O/train/round$((k - 1))/best.pt
+  [ -f "$O/data/dagger$k.h5" ] || { log dagger$k; $C collect --scene narrow_track_dynamic \
+    --episodes 80 --seed $((k + 1)) --checkpoint "$prev" --workers 2 --batch-size 20 \
+    --out "$O/data/dagger$k.h5" --no-progress; }
+  late+=("$O/data/dagger$k.h5")
+  if [ $k -gt 7 ]; then
+    [ -f "$O/data/dagger${k}_lot.h5" ] || { log dagger${k}_lot; $C collect \
+      --scene parking_lot_dynamic --episodes 30 --seed $((k + 1)) --checkpoint "$prev" \
+      --workers 2 --batch-size 15 --out "$O/data/dagger${k}_lot.h5" --no-progress; }
+    late+=("$O/data/dagger${k}_lot.h5")
+  fi
+  [ -f "$O/train/round$k/best.pt" ] || { log round$k; $C train --data "${late[@]}" $SET \
+    --set train.init_from="$prev" --epochs 1 --out "$O/train/round$k" --no-progress; }
+done
+for k in 5 6 7 8 9; do  # validation of rounds 5 to 9 on today's scenes
+  for s in narrow_track_dynamic parking_lot_dynamic; do
+    seed=$([ $s = narrow_track_dynamic ] && echo 1550000 || echo 1550001)
+    d=$O/eval/v3val_round${k}_$s
+    [ -f "$d/report.json" ] || $C evaluate --checkpoint "$O/train/round$k/best.pt" --scene $s \
+      --runs 50 --seed $seed --batch-size 25 --out "$d" --no-progress
+  done
+done
+# the test, for the round with the fewest validation crashes on both scenes (round 9)
+R9=${ROUND9:-round9}
+for s in narrow_track_dynamic parking_lot_dynamic; do
+  seed=$([ $s = narrow_track_dynamic ] && echo 1050000 || echo 1050001)
+  [ -f "$O/eval/v3test_${R9}_policy_$s/report.json" ] || $C evaluate --checkpoint \
+    "$O/train/$R9/best.pt" --scene $s --runs 100 --seed $seed --batch-size 25 \
+    --out "$O/eval/v3test_${R9}_policy_$s" --no-progress
+  [ -f "$O/eval/v3test_expert_$s/report.json" ] || $C evaluate --driver expert --scene $s \
+    --runs 100 --seed $seed --batch-size 25 --out "$O/eval/v3test_expert_$s" --no-progress
+done
+[ -f "$O/bench3_$R9/benchmark.json" ] || $C benchmark --checkpoint "$O/train/$R9/best.pt" \
+  --suite cildrive-v3 --splits dynamic --out "$O/bench3_$R9" --no-progress
 log done
