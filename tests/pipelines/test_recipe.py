@@ -31,6 +31,13 @@ def test_plans_keep_off_the_benchmark_seeds() -> None:
         GeneralistPlan(scenes=VALIDATION_GENERATOR_SEEDS.start * 3 // 2)
 
 
+def test_a_plan_names_only_validation_splits_that_exist() -> None:
+    with pytest.raises(CildriveError, match="validation_splits: nope not in cildrive-v1-val"):
+        GeneralistPlan(validation_splits=("nope",))
+    with pytest.raises(CildriveError, match="validation_runs_scale"):
+        GeneralistPlan(validation_runs_scale=-1.0)
+
+
 def _stop_at_training(line: str) -> None:
     if line.startswith("[2/"):
         raise KeyboardInterrupt
@@ -48,8 +55,17 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     record = run_generalist(out, plan=TOY, progress=False, say=lines.append)
     assert sum("done before; kept" in s for s in lines) == 1
     stages = record["stages"]
-    assert set(stages) == {"collect_expert", "train_round0", "collect_dagger1",
-                           "train_round1", "export"}
+    assert set(stages) == {"collect_expert", "train_round0", "validate_round0",
+                           "collect_dagger1", "train_round1", "validate_round1", "select",
+                           "export"}
+    # the round shipped is the one the validation suite scored best (never the test's)
+    scores = [stages[f"validate_round{k}"] for k in (0, 1)]
+    assert all(v["rows"] and v["rows"][0]["split"] == "trained" for v in scores)
+    best = max((0, 1), key=lambda k: (scores[k]["mean_success_pct"],
+                                      -scores[k]["mean_crashes_per_100"], k))
+    assert stages["select"]["round"] == best
+    assert stages["select"]["checkpoint"] == stages[f"train_round{best}"]["best"]
+    assert (out / "validation" / "round1" / "report.json").exists()
     assert stages["collect_expert"]["generator_seeds"] == {"parking_lot": [0, 0],
                                                            "narrow_track": [0, 0]}
     assert stages["collect_dagger1"]["generator_seeds"] == {"parking_lot": [1, 1]}
@@ -59,6 +75,7 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     ck = load_checkpoint(out / "generalist.pt")
     assert "optimizer" not in ck and ck["recipe"]["plan"]["scenes"] == 2
     assert ck["recipe"]["stages"]["train_round1"]["best"].endswith("best.pt")
+    assert ck["recipe"]["source_checkpoint"] == stages["select"]["checkpoint"]
     small = (out / "generalist.pt").stat().st_size
     assert small < (out / "train" / "round1" / "best.pt").stat().st_size
     # the DAgger round was driven by round 0's policy and fine-tuned from it
@@ -68,7 +85,7 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     # a rerun finds every stage done and drives nothing
     again: list[str] = []
     run_generalist(out, plan=TOY, progress=False, say=again.append)
-    assert sum("done before; kept" in s for s in again) == 4
+    assert sum("done before; kept" in s for s in again) == 6
 
     # another plan in the same folder is refused, and nothing is lost
     other = dataclasses.replace(TOY, episodes_per_scene=2)

@@ -85,6 +85,8 @@ def cmd_recipe_generalist(args: argparse.Namespace) -> int:
         changes["overrides"] = (*changes.get("overrides", plan.overrides), *args.set)
     if args.no_benchmark:
         changes["benchmark_runs_scale"] = 0.0
+    if args.validation_runs_scale is not None:
+        changes["validation_runs_scale"] = args.validation_runs_scale
     if changes:
         plan = dataclasses.replace(plan, **changes)
     run_generalist(args.out, plan=plan, force=args.force, progress=not args.no_progress)
@@ -120,6 +122,9 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--workers", type=int, default=None,
                    help="collection processes (default 1)")
     q.add_argument("--no-benchmark", action="store_true", help="skip the benchmark stage")
+    q.add_argument("--validation-runs-scale", type=float, default=None, metavar="F",
+                   help="runs of cildrive-v1-val per round that choose the round to ship "
+                        "(default 0.25; 0: no validation, ship the last round)")
     q.add_argument("--force", action="store_true", help="start over, replacing DIR's run")
     q.add_argument("--no-progress", action="store_true", help="no progress bars")
     q.set_defaults(func=cmd_recipe_generalist)

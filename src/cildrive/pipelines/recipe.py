@@ -16,9 +16,15 @@ which stages are done):
    policy drives *new* generated scenes (the next seeds) and the built-ins, the expert
    labels every frame (``data/dagger<k>_*.h5``; a crash ends only that car's episode),
    and the policy is fine-tuned on everything so far (``train/round<k>``);
-4. **benchmark** the last round on ``cildrive-v1`` (``benchmark/``), policy rows only;
-5. **export** ``DIR/generalist.pt``: the weights and config without the optimizer, with
-   the plan, the data's seeds and the benchmark rows inside (``recipe`` key).
+4. **validate** every round on the validation suite ``cildrive-v1-val`` at
+   ``validation_runs_scale`` (``validation/round<k>/``, policy rows only) and **select**
+   the round with the highest mean success over its splits (then the fewest crashes,
+   then the later round): the round is a setting, chosen on validation, never on the
+   benchmark's test runs. ``validation_runs_scale: 0`` skips this and keeps the last round;
+5. **benchmark** the selected round on ``cildrive-v1`` (``benchmark/``), policy rows only;
+6. **export** ``DIR/generalist.pt``: the weights and config without the optimizer, with
+   the plan, the data's seeds, the validation rows, the selected round and the benchmark
+   rows inside (``recipe`` key).
 
 Seeds: generator seeds of training scenes lie below
 :data:`cildrive.sim.generator.RESERVED_GENERATOR_SEEDS` (collect refuses those), collection
@@ -44,6 +50,7 @@ from cildrive.pipelines.benchmark import BenchmarkRequest, run_benchmark
 from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
 from cildrive.rollout.collect import CollectRequest, collect
 from cildrive.rollout.settings import COLLECTION_SEEDS
+from cildrive.rollout.suite import get_suite
 from cildrive.sim.camera import AppearanceStyle
 from cildrive.sim.config import StartMode
 from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS, GeneratedSpec
@@ -51,6 +58,7 @@ from cildrive.training.config import load_config
 from cildrive.training.train import train
 
 PLAN_FILE = "recipe.json"
+VALIDATION_SUITE = "cildrive-v1-val"  # where the round is chosen
 BUILTIN = ("narrow_track", "parking_lot")
 KINDS = ("parking_lot", "narrow_track")
 # Collection settings of every stage (the benchmark's starts and routes; random light)
@@ -84,6 +92,8 @@ class GeneralistPlan:
     batch_size: int = 8  # vehicles driven together
     workers: int = 2  # collection processes
     benchmark_runs_scale: float = 1.0  # 1: the comparable benchmark; 0: no benchmark
+    validation_runs_scale: float = 0.25  # of cildrive-v1-val per round; 0: keep the last round
+    validation_splits: tuple[str, ...] = ()  # of cildrive-v1-val; (): all of them
 
     def __post_init__(self) -> None:
         counts = (self.scenes, self.episodes_per_scene, self.batch_size, self.workers)
@@ -96,8 +106,14 @@ class GeneralistPlan:
                 or not 0 <= self.lot_share <= 1:
             raise CildriveError("recipe: the route length must be > 0, the noise probability "
                                 "and the lot share in [0, 1]")
-        if self.benchmark_runs_scale < 0:
-            raise CildriveError("recipe: benchmark_runs_scale must be >= 0")
+        if self.benchmark_runs_scale < 0 or self.validation_runs_scale < 0:
+            raise CildriveError("recipe: benchmark_runs_scale and validation_runs_scale "
+                                "must be >= 0")
+        known = {s.name for s in get_suite(VALIDATION_SUITE).splits}
+        unknown = [s for s in self.validation_splits if s not in known]
+        if unknown:
+            raise CildriveError(f"recipe: validation_splits: {', '.join(unknown)} not in "
+                                f"{VALIDATION_SUITE} (its splits: {', '.join(sorted(known))})")
         last = self.round_scenes(self.dagger_rounds)
         last_seed = max((r.stop - 1 for r in last.values() if len(r)), default=0)
         if last_seed >= VALIDATION_GENERATOR_SEEDS.start:
@@ -125,7 +141,8 @@ QUICK = GeneralistPlan(scenes=3, episodes_per_scene=1, builtin_episodes=1,
                        dagger_scenes=2, lot_share=0.5, dagger_episodes_per_scene=1,
                        dagger_builtin_episodes=1, dagger_epochs=1, batch_size=2,
                        workers=1, dagger_samples=None,
-                       overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0)
+                       overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0,
+                       validation_runs_scale=0.01, validation_splits=("trained",))
 
 
 class _Record:
@@ -174,7 +191,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
     config = load_config(plan.config, plan.overrides)  # fail before any work
     record = _Record(out, plan, force)
     if force and out.exists():
-        for name in ("data", "train", "benchmark", PLAN_FILE, "generalist.pt"):
+        for name in ("data", "train", "validation", "benchmark", PLAN_FILE, "generalist.pt"):
             target = out / name
             if target.is_dir():
                 shutil.rmtree(target)
@@ -183,7 +200,9 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
     (out / "data").mkdir(parents=True, exist_ok=True)
     record.save()  # from here on a rerun of the same plan resumes
     rounds = plan.dagger_rounds
-    total = 2 + 2 * rounds + (1 if plan.benchmark_runs_scale > 0 else 0) + 1
+    validate = plan.validation_runs_scale > 0
+    total = (2 + 2 * rounds + ((rounds + 1) if validate else 0)
+             + (1 if plan.benchmark_runs_scale > 0 else 0) + 1)
     step = iter(range(1, total + 1))
     data: list[Path] = []
     t_all = time.perf_counter()
@@ -250,15 +269,55 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                                           "last_epoch": result.history[-1]})
         return result.best_checkpoint
 
+    def validate_stage(k: int, checkpoint: Path) -> dict[str, Any]:
+        where = out / "validation" / f"round{k}"
+        say(f"[{next(step)}/{total}] validating round {k} on {VALIDATION_SUITE} "
+            f"(x{plan.validation_runs_scale:g} runs) -> {where}")
+        done = record.done(f"validate_round{k}")
+        if done:
+            say("      done before; kept")
+            return done
+        t = time.perf_counter()
+        report, path = run_benchmark(BenchmarkRequest(
+            suite=VALIDATION_SUITE, out_dir=where, checkpoint=checkpoint,
+            splits=plan.validation_splits or None, runs_scale=plan.validation_runs_scale,
+            progress=progress, with_expert=False, batch_size=16))
+        rows = [_row_headline(r) for r in report["rows"]]
+        info = {"checkpoint": str(checkpoint), "report": str(path), "rows": rows,
+                **_score(rows), "seconds": time.perf_counter() - t}
+        record.finish(f"validate_round{k}", info)
+        say(f"      mean success {info['mean_success_pct']:.1f} %, mean crashes "
+            f"{info['mean_crashes_per_100']:.1f}/100 over {len(rows)} splits")
+        return info
+
     collect_stage(0, None)
     best = train_stage(0, None)
+    checkpoints = [best]
+    scores = [validate_stage(0, best)] if validate else []
     for k in range(1, rounds + 1):
         collect_stage(k, best)
         best = train_stage(k, best)
+        checkpoints.append(best)
+        if validate:
+            scores.append(validate_stage(k, best))
+    chosen = len(checkpoints) - 1
+    if validate:
+        chosen = max(range(len(scores)), key=lambda k: (
+            round(scores[k]["mean_success_pct"], 6), -round(scores[k]["mean_crashes_per_100"], 6),
+            k))
+        each = ", ".join(f"{sc['mean_success_pct']:.1f}" for sc in scores)
+        say(f"      selected round {chosen} on {VALIDATION_SUITE}: mean success "
+            f"{scores[chosen]['mean_success_pct']:.1f} % (rounds 0-{rounds}: {each})")
+    record.finish("select", {"round": chosen, "checkpoint": str(checkpoints[chosen]),
+                             "by": (f"highest mean success on {VALIDATION_SUITE}, then "
+                                    "fewest crashes, then the later round") if validate
+                             else "the last round (no validation)"})
+    best = checkpoints[chosen]
 
     bench_rows = None
     if plan.benchmark_runs_scale > 0:
-        say(f"[{next(step)}/{total}] benchmark cildrive-v1 (policy rows) -> {out / 'benchmark'}")
+        say(f"[{next(step)}/{total}] benchmark cildrive-v1 (policy rows, round {chosen}) "
+            f"-> {out / 'benchmark'}")
         done = record.done("benchmark")
         if done:
             say("      done before; kept")
@@ -284,6 +343,13 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                              time.perf_counter() - t_all})
     say(f"wrote {final}")
     return record.data
+
+
+def _score(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """The selection's measure of one round's validation rows: means over the splits."""
+    n = max(len(rows), 1)
+    return {"mean_success_pct": sum(float(r["success_pct"]) for r in rows) / n,
+            "mean_crashes_per_100": sum(float(r["crashes_per_100"]) for r in rows) / n}
 
 
 def _row_headline(row: dict[str, Any]) -> dict[str, Any]:
