@@ -5,7 +5,7 @@
 # cildrive-v2-val dynamic split's), then the test on the cildrive-v2 dynamic split's
 # seeds (1,050,000 and 1,050,001) and that split itself. Each step is skipped when its
 # output exists, so a stopped study resumes. About 90 minutes on two CPU cores, and
-# about 45 more for rounds 6 to 9 (below).
+# about 60 more for rounds 6 to 10 (below).
 # One difference from the run reported in issue 13's note: there, DAgger round 1 was
 # collected with a first round-0 policy trained before optim.target_speed_yield_weight
 # existed (an unweighted L1, which never predicted a stop); this script uses the weighted
@@ -114,4 +114,34 @@ for s in narrow_track_dynamic parking_lot_dynamic; do
 done
 [ -f "$O/bench3_$R9/benchmark.json" ] || $C benchmark --checkpoint "$O/train/$R9/best.pt" \
   --suite cildrive-v3 --splits dynamic --out "$O/bench3_$R9" --no-progress
+
+# Round 10: round 9 drives 20 generated scenes with agents (training generator seeds 100
+# to 109 of each kind, 3 episodes each, seed 11) and the expert drives them too (2 each,
+# 60 % noisy, seed 12); a fine-tune of round 9 on everything of round 9 and these. Rounds
+# 9 and 10 are compared on the cildrive-v3-val dynamic split; the better is tested.
+GEN=(); for kind in parking_lot narrow_track; do
+  for sd in $(seq 100 109); do GEN+=(--scene "generated:$kind:$sd:agents"); done; done
+[ -f "$O/data/dagger10_gen.h5" ] || { log dagger10_gen; $C collect "${GEN[@]}" --episodes 3 \
+  --seed 11 --checkpoint "$O/train/round9/best.pt" --workers 2 --batch-size 20 \
+  --out "$O/data/dagger10_gen.h5" --no-progress; }
+[ -f "$O/data/expert10_gen.h5" ] || { log expert10_gen; $C collect "${GEN[@]}" --episodes 2 \
+  --seed 12 --noise-probability 0.6 --workers 2 --batch-size 20 \
+  --out "$O/data/expert10_gen.h5" --no-progress; }
+late+=("$O/data/dagger10_gen.h5" "$O/data/expert10_gen.h5")
+[ -f "$O/train/round10/best.pt" ] || { log round10; $C train --data "${late[@]}" $SET \
+  --set train.init_from="$O/train/round9/best.pt" --epochs 1 --out "$O/train/round10" \
+  --no-progress; }
+for k in 9 10; do
+  [ -f "$O/v3val_dyn_round$k/report.json" ] || $C benchmark --checkpoint \
+    "$O/train/round$k/best.pt" --suite cildrive-v3-val --splits dynamic --no-expert \
+    --out "$O/v3val_dyn_round$k" --no-progress
+done
+for s in narrow_track_dynamic parking_lot_dynamic; do
+  seed=$([ $s = narrow_track_dynamic ] && echo 1050000 || echo 1050001)
+  [ -f "$O/eval/v3test_round10_policy_$s/report.json" ] || $C evaluate --checkpoint \
+    "$O/train/round10/best.pt" --scene $s --runs 100 --seed $seed --batch-size 25 \
+    --out "$O/eval/v3test_round10_policy_$s" --no-progress
+done
+[ -f "$O/bench3_round10/report.json" ] || $C benchmark --checkpoint "$O/train/round10/best.pt" \
+  --suite cildrive-v3 --splits dynamic --no-expert --out "$O/bench3_round10" --no-progress
 log done
