@@ -126,26 +126,6 @@ def _agent(id: str, kind: AgentKind, path: tuple[tuple[float, float], ...], spee
                  height_m=DEFAULT_AGENT_HEIGHT_M[kind], colour=DEFAULT_AGENT_COLOUR[kind])
 
 
-def narrow_track_dynamic() -> Scene:
-    """The narrow track with a pedestrian crossing the southern cross road, a car driving
-    across the northern one, and a slow car ahead on the eastern side of the ring, each
-    starting as the ego car comes near."""
-    walk, drive = AgentKind.PEDESTRIAN, AgentKind.CAR
-    return dataclasses.replace(
-        narrow_track(), name="narrow_track_dynamic",
-        description=("The narrow track with moving agents: a pedestrian crosses the southern "
-                     "cross road (x = 48 m) at y = 15 m, and a car drives across the northern "
-                     "one at y = 46 m, from grass to grass; a slow car drives north at "
-                     "1.5 m/s up the eastern side of the ring (x = 92 m), keeping 1.5 m to "
-                     "the right of its centre line, from y = 8 m to y = 44 m, and stops "
-                     "there. Each starts once the ego car is within 15 m (the crossing car: "
-                     "18 m; the slow car: 20 m)."),
-        agents=(_agent("walker", walk, ((42.0, 15.0), (54.0, 15.0)), 1.3, 15.0),
-                _agent("crossing_car", drive, ((37.0, 46.0), (59.0, 46.0)), 2.0, 18.0),
-                _agent("slow_car", drive, ((93.5, 8.0), (93.5, 44.0)), 1.5, 20.0)),
-    )
-
-
 def _narrow_track_dynamic_as_in_cildrive_v2() -> Scene:
     """``narrow_track_dynamic`` as the frozen suite cildrive-v2 pinned it (stop 21, before
     the slow car ahead): the pedestrian and the crossing car only."""
@@ -158,6 +138,25 @@ def _narrow_track_dynamic_as_in_cildrive_v2() -> Scene:
                      "within 15 m (the car: 18 m)."),
         agents=(_agent("walker", walk, ((42.0, 15.0), (54.0, 15.0)), 1.3, 15.0),
                 _agent("crossing_car", drive, ((37.0, 46.0), (59.0, 46.0)), 2.0, 18.0)),
+    )
+
+
+def narrow_track_dynamic() -> Scene:
+    """The narrow track with a pedestrian crossing the southern cross road, a car driving
+    across the northern one, and a slow car ahead on the eastern side of the ring, each
+    starting as the ego car comes near."""
+    crossing = _narrow_track_dynamic_as_in_cildrive_v2()
+    return dataclasses.replace(
+        crossing,
+        description=("The narrow track with moving agents: a pedestrian crosses the southern "
+                     "cross road (x = 48 m) at y = 15 m, and a car drives across the northern "
+                     "one at y = 46 m, from grass to grass; a slow car drives north at "
+                     "1.5 m/s up the eastern side of the ring (x = 92 m), keeping 1.5 m to "
+                     "the right of its centre line, from y = 8 m to y = 44 m, and stops "
+                     "there. Each starts once the ego car is within 15 m (the crossing car: "
+                     "18 m; the slow car: 20 m)."),
+        agents=(*crossing.agents,
+                _agent("slow_car", AgentKind.CAR, ((93.5, 8.0), (93.5, 44.0)), 1.5, 20.0)),
     )
 
 
