@@ -69,9 +69,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def cmd_recipe_generalist(args: argparse.Namespace) -> int:
     import dataclasses
 
-    from cildrive.pipelines.recipe import FULL, QUICK, run_generalist
+    from cildrive.pipelines.recipe import FULL, QUICK, parse_plan_setting, run_generalist
 
     plan = QUICK if args.quick else FULL
+    for text in args.plan or ():
+        plan = parse_plan_setting(plan, text)
     changes: dict[str, Any] = {}
     if args.scenes is not None:
         changes["scenes"] = args.scenes
@@ -120,7 +122,11 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override a key of the generalist training config")
     q.add_argument("--workers", type=int, default=None,
-                   help="collection processes (default 1)")
+                   help="collection processes (default 2)")
+    q.add_argument("--plan", action="append", metavar="KEY=VALUE",
+                   help="set any field of the plan (cildrive.pipelines.recipe.GeneralistPlan, "
+                        "docs/generalization.md), e.g. episodes_per_scene=1; applied before "
+                        "the flags above")
     q.add_argument("--no-benchmark", action="store_true", help="skip the benchmark stage")
     q.add_argument("--validation-runs-scale", type=float, default=None, metavar="F",
                    help="runs of cildrive-v1-val per round that choose the round to ship "

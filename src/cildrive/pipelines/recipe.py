@@ -59,6 +59,7 @@ from cildrive.training.train import train
 
 PLAN_FILE = "recipe.json"
 VALIDATION_SUITE = "cildrive-v1-val"  # where the round is chosen
+BENCHMARK_SUITE = "cildrive-v1"  # where the chosen round is reported
 BUILTIN = ("narrow_track", "parking_lot")
 KINDS = ("parking_lot", "narrow_track")
 # Collection settings of every stage (the benchmark's starts and routes; random light)
@@ -94,6 +95,9 @@ class GeneralistPlan:
     benchmark_runs_scale: float = 1.0  # 1: the comparable benchmark; 0: no benchmark
     validation_runs_scale: float = 0.25  # of cildrive-v1-val per round; 0: keep the last round
     validation_splits: tuple[str, ...] = ()  # of cildrive-v1-val; (): all of them
+    benchmark_splits: tuple[str, ...] = ()  # of cildrive-v1; (): all of them
+    randomize_appearance: bool = True  # materials per scene, light per episode; False: as built
+    dagger_reuse_scenes: bool = False  # DAgger drives the expert's first scenes, not new ones
 
     def __post_init__(self) -> None:
         counts = (self.scenes, self.episodes_per_scene, self.batch_size, self.workers)
@@ -109,11 +113,13 @@ class GeneralistPlan:
         if self.benchmark_runs_scale < 0 or self.validation_runs_scale < 0:
             raise CildriveError("recipe: benchmark_runs_scale and validation_runs_scale "
                                 "must be >= 0")
-        known = {s.name for s in get_suite(VALIDATION_SUITE).splits}
-        unknown = [s for s in self.validation_splits if s not in known]
-        if unknown:
-            raise CildriveError(f"recipe: validation_splits: {', '.join(unknown)} not in "
-                                f"{VALIDATION_SUITE} (its splits: {', '.join(sorted(known))})")
+        for key, suite in (("validation_splits", VALIDATION_SUITE),
+                           ("benchmark_splits", BENCHMARK_SUITE)):
+            known = {s.name for s in get_suite(suite).splits}
+            unknown = [s for s in getattr(self, key) if s not in known]
+            if unknown:
+                raise CildriveError(f"recipe: {key}: {', '.join(unknown)} not in {suite} "
+                                    f"(its splits: {', '.join(sorted(known))})")
         last = self.round_scenes(self.dagger_rounds)
         last_seed = max((r.stop - 1 for r in last.values() if len(r)), default=0)
         if last_seed >= VALIDATION_GENERATOR_SEEDS.start:
@@ -131,6 +137,8 @@ class GeneralistPlan:
         first, later = self._split(self.scenes), self._split(self.dagger_scenes)
         if round_k == 0:
             return {kind: range(0, first[kind]) for kind in KINDS}
+        if self.dagger_reuse_scenes:  # the expert's scenes again (a study of scene counts)
+            return {kind: range(0, min(first[kind], later[kind])) for kind in KINDS}
         return {kind: range(first[kind] + (round_k - 1) * later[kind],
                             first[kind] + round_k * later[kind]) for kind in KINDS}
 
@@ -143,6 +151,49 @@ QUICK = GeneralistPlan(scenes=3, episodes_per_scene=1, builtin_episodes=1,
                        workers=1, dagger_samples=None,
                        overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0,
                        validation_runs_scale=0.01, validation_splits=("trained",))
+
+
+def sim_settings(plan: GeneralistPlan) -> dict[str, Any]:
+    """The collection's sim overrides: :data:`SIM_SETTINGS`, without the random light
+    where the plan turns appearance randomisation off."""
+    settings = dict(SIM_SETTINGS)
+    if not plan.randomize_appearance:
+        settings["randomize_appearance"] = False
+        settings["appearance_style"] = AppearanceStyle.DAY
+    return settings
+
+
+def parse_plan_setting(plan: GeneralistPlan, text: str) -> GeneralistPlan:
+    """``plan`` with one field set from ``KEY=VALUE`` (``--plan``); the value is read as
+    the field's type (``a,b`` for a tuple, ``none`` for an optional); CildriveError naming
+    the key and the reason otherwise."""
+    key, sep, value = text.partition("=")
+    key, value = key.strip(), value.strip()
+    fields = {f.name: f for f in dataclasses.fields(GeneralistPlan)}
+    if not sep or key not in fields:
+        raise CildriveError(f"--plan {text!r}: expected KEY=VALUE with KEY one of "
+                            f"{', '.join(fields)}")
+    old = getattr(plan, key)
+    kind = str(fields[key].type)
+    new: Any
+    try:
+        if value.lower() in ("none", "null") and "None" in kind:
+            new = None
+        elif kind.startswith("tuple"):
+            new = tuple(v.strip() for v in value.split(",") if v.strip())
+        elif kind == "bool":
+            if value.lower() not in ("true", "false", "1", "0", "yes", "no"):
+                raise ValueError("not a boolean (true or false)")
+            new = value.lower() in ("true", "1", "yes")
+        elif kind.startswith("int"):
+            new = int(value)
+        elif kind.startswith("float"):
+            new = float(value)
+        else:
+            new = type(old)(value) if old is not None else value
+    except ValueError as exc:
+        raise CildriveError(f"--plan {key}: {value!r} is not a valid {kind} ({exc})") from None
+    return dataclasses.replace(plan, **{key: new})
 
 
 class _Record:
@@ -212,7 +263,8 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         seeds = plan.round_scenes(k)
         per_scene = plan.episodes_per_scene if k == 0 else plan.dagger_episodes_per_scene
         builtin = plan.builtin_episodes if k == 0 else plan.dagger_builtin_episodes
-        specs = tuple(GeneratedSpec(kind, s, True).text for kind in KINDS for s in seeds[kind])
+        specs = tuple(GeneratedSpec(kind, s, plan.randomize_appearance).text
+                      for kind in KINDS for s in seeds[kind])
         files = [(out / "data" / f"{name}_generated.h5", specs, per_scene),
                  (out / "data" / f"{name}_builtin.h5", BUILTIN, builtin)]
         files = [f for f in files if f[2] > 0]
@@ -235,7 +287,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                 noise=learner is None and plan.noise_probability > 0,
                 noise_probability=plan.noise_probability if learner is None else None,
                 route_length_m=plan.route_length_m, progress=progress,
-                sim_overrides=dict(SIM_SETTINGS),
+                sim_overrides=sim_settings(plan),
                 checkpoint=str(learner) if learner is not None else None))
             frames += int(summary["frames"])
         seconds = time.perf_counter() - t
@@ -325,6 +377,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         else:
             t = time.perf_counter()
             report, path = run_benchmark(BenchmarkRequest(
+                suite=BENCHMARK_SUITE, splits=plan.benchmark_splits or None,
                 out_dir=out / "benchmark", checkpoint=best, runs_scale=plan.benchmark_runs_scale,
                 progress=progress, with_expert=False, batch_size=16))
             bench_rows = [_row_headline(r) for r in report["rows"]]
