@@ -13,7 +13,15 @@ import torch
 
 from cildrive.cli.main import main
 from cildrive.core.errors import CildriveError
-from cildrive.pipelines.recipe import PLAN_FILE, QUICK, GeneralistPlan, run_generalist
+from cildrive.pipelines.recipe import (
+    FULL,
+    PLAN_FILE,
+    QUICK,
+    GeneralistPlan,
+    parse_plan_setting,
+    run_generalist,
+    sim_settings,
+)
 from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS
 
@@ -36,6 +44,40 @@ def test_a_plan_names_only_validation_splits_that_exist() -> None:
         GeneralistPlan(validation_splits=("nope",))
     with pytest.raises(CildriveError, match="validation_runs_scale"):
         GeneralistPlan(validation_runs_scale=-1.0)
+
+
+def test_plan_settings_are_read_as_their_field_types() -> None:
+    plan = FULL
+    for text in ("scenes=200", "episodes_per_scene=1", "epochs=none", "lot_share=0.5",
+                 "dagger_reuse_scenes=true", "randomize_appearance=false",
+                 "benchmark_splits=unseen-layout, unseen-appearance"):
+        plan = parse_plan_setting(plan, text)
+    assert (plan.scenes, plan.episodes_per_scene, plan.epochs, plan.lot_share) == (
+        200, 1, None, 0.5)
+    assert plan.dagger_reuse_scenes and not plan.randomize_appearance
+    assert plan.benchmark_splits == ("unseen-layout", "unseen-appearance")
+    # every refusal names the key and why; the plan checks its own values too
+    for text, why in (("scenes=x", "scenes: 'x' is not a valid int"),
+                      ("nope=1", "expected KEY=VALUE with KEY one of scenes"),
+                      ("scenes", "expected KEY=VALUE"),
+                      ("randomize_appearance=maybe", "not a boolean"),
+                      ("benchmark_splits=nope", "benchmark_splits: nope not in cildrive-v1"),
+                      ("scenes=0", "at least 1")):
+        with pytest.raises(CildriveError, match=why):
+            parse_plan_setting(FULL, text)
+
+
+def test_the_study_keys_change_what_is_driven() -> None:
+    # DAgger on the expert's own scenes: never more of a kind than the expert drove
+    plan = GeneralistPlan(scenes=10, dagger_scenes=40, dagger_reuse_scenes=True)
+    assert plan.round_scenes(1) == plan.round_scenes(0) == {
+        "parking_lot": range(0, 7), "narrow_track": range(0, 3)}
+    assert GeneralistPlan(scenes=200, dagger_scenes=40, dagger_reuse_scenes=True
+                          ).round_scenes(2) == {"parking_lot": range(0, 27),
+                                                "narrow_track": range(0, 13)}
+    assert sim_settings(FULL)["randomize_appearance"] is True
+    fixed = sim_settings(GeneralistPlan(randomize_appearance=False))
+    assert fixed["randomize_appearance"] is False and fixed["start_mode"].value == "anywhere"
 
 
 def _stop_at_training(line: str) -> None:
