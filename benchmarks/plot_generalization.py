@@ -102,19 +102,21 @@ def main(argv: list[str]) -> int:
             ax.errorbar([200], [statistics.mean(seeds)], yerr=[[statistics.mean(seeds)
                         - min(seeds)], [max(seeds) - statistics.mean(seeds)]], fmt="_",
                         color="black", capsize=5, label=f"{len(seeds)} seeds: range")
-        for name, label, marker in ABLATIONS:
+        for i, (name, label, marker) in enumerate(ABLATIONS):
             rows = rows_of(out, name)
-            if rows is not None:
-                ax.plot([50], [rows[split]["success_pct"]], marker, linestyle="none",
+            if rows is not None:  # spread sideways a little, so that equal values show
+                ax.plot([50 * 1.12 ** (i - 1)], [rows[split]["success_pct"]], marker,
+                        linestyle="none",
                         label=label, alpha=0.8)
         ax.set_xscale("log")
+        ax.minorticks_off()
         ax.set_xticks([1, 10, 50, 200], ["1", "10", "50", "200"])
         ax.set_title(f"cildrive-v1 {split}")
         ax.set_xlabel("generated training scenes")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("success on the split [%]")
     axes[0].set_ylim(0, 100)
-    axes[-1].legend(fontsize=7, loc="lower right")
+    axes[0].legend(fontsize=7, loc="lower right")
     fig.suptitle("Success on unseen scenes against the number of training scenes "
                  "(200 expert episodes each, runs-scale 0.25)", fontsize=9)
     fig.tight_layout()
