@@ -67,6 +67,15 @@ def test_plan_settings_are_read_as_their_field_types() -> None:
             parse_plan_setting(FULL, text)
 
 
+def test_a_bad_plan_setting_stops_the_cli_before_any_work(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "g"
+    assert main(["recipe", "generalist", "--out", str(out), "--quick",
+                 "--plan", "episodes_per_scene=two"]) != 0
+    assert "--plan episodes_per_scene: 'two' is not a valid int" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_the_study_keys_change_what_is_driven() -> None:
     # DAgger on the expert's own scenes: never more of a kind than the expert drove
     plan = GeneralistPlan(scenes=10, dagger_scenes=40, dagger_reuse_scenes=True)
