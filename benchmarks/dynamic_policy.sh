@@ -18,6 +18,31 @@ C="python -m cildrive"
 BOTH="--scene narrow_track_dynamic --scene parking_lot_dynamic"
 SET="--config generalist --set model.target_speed=true"
 log() { echo "[$(date +%T) load $(cut -d' ' -f1-3 /proc/loadavg)] $*"; }
+SCENES="narrow_track_dynamic parking_lot_dynamic"
+# the cildrive-v2-val / cildrive-v2 dynamic split's seeds of each scene
+val_seed() { [ "$1" = narrow_track_dynamic ] && echo 1550000 || echo 1550001; }
+test_seed() { [ "$1" = narrow_track_dynamic ] && echo 1050000 || echo 1050001; }
+validate() {  # validate NAME K...: rounds K, 50 runs a scene -> eval/NAME_round<K>_<scene>
+  local name=$1 k s d; shift
+  for k; do
+    for s in $SCENES; do
+      d=$O/eval/${name}_round${k}_$s
+      [ -f "$d/report.json" ] || $C evaluate --checkpoint "$O/train/round$k/best.pt" \
+        --scene $s --runs 50 --seed "$(val_seed $s)" --batch-size 25 --out "$d" --no-progress
+    done
+  done
+}
+test_on() {  # test_on PREFIX [ROUND]: ROUND's policy (the expert without one), 100 runs a
+  local prefix=$1 round=${2:-} s d driver  # scene on the test seeds -> eval/PREFIX_<scene>
+  for s in $SCENES; do
+    d=$O/eval/${prefix}_$s
+    [ -f "$d/report.json" ] && continue
+    if [ -n "$round" ]; then driver=(--checkpoint "$O/train/$round/best.pt")
+    else driver=(--driver expert); fi
+    $C evaluate "${driver[@]}" --scene $s --runs 100 --seed "$(test_seed $s)" \
+      --batch-size 25 --out "$d" --no-progress
+  done
+}
 
 # round 0: 60 expert episodes per scene (60 % with steering noise), 3 epochs
 [ -f "$O/data/expert.h5" ] || { log expert; $C collect $BOTH --episodes 60 --seed 0 \
@@ -39,24 +64,11 @@ for k in 1 2 3 4 5; do
     --set train.init_from="$prev" "${extra[@]}" --epochs 1 --out "$O/train/round$k" --no-progress; }
 done
 # validation: 50 runs per scene and round
-for k in 0 1 2 3 4 5; do
-  for s in narrow_track_dynamic parking_lot_dynamic; do
-    seed=$([ $s = narrow_track_dynamic ] && echo 1550000 || echo 1550001)
-    d=$O/eval/val_round${k}_$s
-    [ -f "$d/report.json" ] || $C evaluate --checkpoint "$O/train/round$k/best.pt" --scene $s \
-      --runs 50 --seed $seed --batch-size 25 --out "$d" --no-progress
-  done
-done
+validate val 0 1 2 3 4 5
 # the test, for the round with the fewest validation crashes (then the most successes)
 R=${ROUND:-round5}
-for s in narrow_track_dynamic parking_lot_dynamic; do
-  seed=$([ $s = narrow_track_dynamic ] && echo 1050000 || echo 1050001)
-  [ -f "$O/eval/test_${R}_policy_$s/report.json" ] || $C evaluate --checkpoint \
-    "$O/train/$R/best.pt" --scene $s --runs 100 --seed $seed --batch-size 25 \
-    --out "$O/eval/test_${R}_policy_$s" --no-progress
-  [ -f "$O/eval/test_${R}_expert_$s/report.json" ] || $C evaluate --driver expert --scene $s \
-    --runs 100 --seed $seed --batch-size 25 --out "$O/eval/test_${R}_expert_$s" --no-progress
-done
+test_on "test_${R}_policy" "$R"
+test_on "test_${R}_expert"
 [ -f "$O/bench_$R/benchmark.json" ] || $C benchmark --checkpoint "$O/train/$R/best.pt" \
   --suite cildrive-v2 --splits dynamic --out "$O/bench_$R" --no-progress
 
@@ -94,24 +106,11 @@ for k in 7 8 9; do
   [ -f "$O/train/round$k/best.pt" ] || { log round$k; $C train --data "${late[@]}" $SET \
     --set train.init_from="$prev" --epochs 1 --out "$O/train/round$k" --no-progress; }
 done
-for k in 5 6 7 8 9; do  # validation of rounds 5 to 9 on today's scenes
-  for s in narrow_track_dynamic parking_lot_dynamic; do
-    seed=$([ $s = narrow_track_dynamic ] && echo 1550000 || echo 1550001)
-    d=$O/eval/v3val_round${k}_$s
-    [ -f "$d/report.json" ] || $C evaluate --checkpoint "$O/train/round$k/best.pt" --scene $s \
-      --runs 50 --seed $seed --batch-size 25 --out "$d" --no-progress
-  done
-done
+validate v3val 5 6 7 8 9  # validation of rounds 5 to 9 on today's scenes
 # the test, for the round with the fewest validation crashes on both scenes (round 9)
 R9=${ROUND9:-round9}
-for s in narrow_track_dynamic parking_lot_dynamic; do
-  seed=$([ $s = narrow_track_dynamic ] && echo 1050000 || echo 1050001)
-  [ -f "$O/eval/v3test_${R9}_policy_$s/report.json" ] || $C evaluate --checkpoint \
-    "$O/train/$R9/best.pt" --scene $s --runs 100 --seed $seed --batch-size 25 \
-    --out "$O/eval/v3test_${R9}_policy_$s" --no-progress
-  [ -f "$O/eval/v3test_expert_$s/report.json" ] || $C evaluate --driver expert --scene $s \
-    --runs 100 --seed $seed --batch-size 25 --out "$O/eval/v3test_expert_$s" --no-progress
-done
+test_on "v3test_${R9}_policy" "$R9"
+test_on v3test_expert
 [ -f "$O/bench3_$R9/benchmark.json" ] || $C benchmark --checkpoint "$O/train/$R9/best.pt" \
   --suite cildrive-v3 --splits dynamic --out "$O/bench3_$R9" --no-progress
 
@@ -136,12 +135,7 @@ for k in 9 10; do
     "$O/train/round$k/best.pt" --suite cildrive-v3-val --splits dynamic --no-expert \
     --out "$O/v3val_dyn_round$k" --no-progress
 done
-for s in narrow_track_dynamic parking_lot_dynamic; do
-  seed=$([ $s = narrow_track_dynamic ] && echo 1050000 || echo 1050001)
-  [ -f "$O/eval/v3test_round10_policy_$s/report.json" ] || $C evaluate --checkpoint \
-    "$O/train/round10/best.pt" --scene $s --runs 100 --seed $seed --batch-size 25 \
-    --out "$O/eval/v3test_round10_policy_$s" --no-progress
-done
+test_on v3test_round10_policy round10
 [ -f "$O/bench3_round10/report.json" ] || $C benchmark --checkpoint "$O/train/round10/best.pt" \
   --suite cildrive-v3 --splits dynamic --no-expert --out "$O/bench3_round10" --no-progress
 log done

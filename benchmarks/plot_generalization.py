@@ -75,9 +75,8 @@ def main(argv: list[str]) -> int:
     print("| point | scenes | " + " | ".join(f"{s} success % (crashes /100)" for s in SPLITS)
           + " | of it, the built-in lot's dressings | runs | recipe wall time |")
     print("|---|---|" + "---|" * len(SPLITS) + "---|---|---|")
-    points = [(n, c, "") for n, c in CURVE] + [("n200_seed1", 200, "")] + [
-        (n, 50, label) for n, label, _ in ABLATIONS]
-    for name, count, _ in points:
+    points = [*CURVE, SEEDS[1], *((name, 50) for name, _, _ in ABLATIONS)]
+    for name, count in points:
         rows = rows_of(out, name)
         if rows is None:
             continue
