@@ -20,6 +20,7 @@ from cildrive.policy.checkpoint import (
     model_from_checkpoint,
     save_checkpoint,
 )
+from cildrive.policy.config import Resize
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
 from cildrive.policy.preprocess import resize_images
@@ -81,11 +82,33 @@ def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
     # hardware has it), so the reference does too
     with torch.no_grad(), torch.autocast("cpu", dtype=pred.dtype or torch.float32,
                                          enabled=pred.dtype is not None):
-        logits = model(resize_images(images, 16, 48), torch.as_tensor(purposes))["logits"]
+        logits = model(resize_images(images, 16, 48, cfg.resize),
+                       torch.as_tensor(purposes))["logits"]
+    assert cfg.resize == Resize.UINT8  # a new checkpoint records the config's default
     torch.testing.assert_close(pred.logits(images, purposes), logits.float())
     angles = pred.predict(images, purposes)
     np.testing.assert_allclose(angles, bins.decode(logits, cfg.decode).numpy(),
                                atol=1e-4)
+
+
+def test_a_checkpoint_saved_before_model_resize_keeps_the_float_resize(
+        tiny_run: Path, tiny_dataset: Path, tmp_path: Path) -> None:
+    ck = torch.load(tiny_run / "best.pt", weights_only=True)
+    del ck["config"]["model"]["resize"]  # as every checkpoint before the key was
+    torch.save(ck, tmp_path / "old.pt")
+    old, new = load_predictor(tmp_path / "old.pt"), load_predictor(tiny_run / "best.pt")
+    assert old.model_config.resize == Resize.FLOAT and new.model_config.resize == Resize.UINT8
+    images, purposes = frames(tiny_dataset)
+    model, cfg, _ = model_from_checkpoint(load_checkpoint(tmp_path / "old.pt"))
+    assert cfg.resize == Resize.FLOAT
+    with torch.no_grad(), torch.autocast("cpu", dtype=old.dtype or torch.float32,
+                                         enabled=old.dtype is not None):
+        on_float = model(resize_images(images, 16, 48, "float"),
+                         torch.as_tensor(purposes))["logits"]
+    torch.testing.assert_close(old.logits(images, purposes), on_float.float())
+    # the two resizes really differ, so the check above could fail
+    assert not torch.equal(resize_images(images, 16, 48, "float"),
+                           resize_images(images, 16, 48, "uint8"))
 
 
 def rewrite(src: Path, dst: Path, **changes: object) -> Path:

@@ -16,6 +16,7 @@ model:
   speed_input: false
   speed_head: false
   target_speed: false
+  resize: uint8
 optim:
   lr: 2.0e-3
   weight_decay: 0.0

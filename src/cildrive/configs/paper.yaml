@@ -17,6 +17,7 @@ model:
   speed_input: false
   speed_head: false
   target_speed: false
+  resize: uint8
 optim:
   lr: 1.0e-5
   weight_decay: 0.0

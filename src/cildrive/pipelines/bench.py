@@ -211,12 +211,12 @@ def bench_train(config: str | os.PathLike[str] = "cpu", *, overrides: Sequence[s
     device = pick_device(cfg.train.device)
     torch.manual_seed(cfg.train.seed)
     m, b = cfg.model, cfg.optim.batch_size
-    model = BranchedPolicy(m).to(device)
+    model = BranchedPolicy(m).to(device).to(memory_format=torch.channels_last)  # as training
     stepper = Stepper(model, cfg, device, steps_per_epoch=warmup + steps * repeats)
     gen = torch.Generator().manual_seed(cfg.train.seed)
     batch = {
         "image": torch.randint(0, 256, (b, 3, m.input_height, m.input_width), generator=gen,
-                               dtype=torch.uint8),
+                               dtype=torch.uint8).contiguous(memory_format=torch.channels_last),
         "branch": torch.randint(0, len(PURPOSE_ORDER), (b,), generator=gen),
         "label": torch.randint(0, m.num_classes, (b,), generator=gen),
         "speed": torch.rand(b, generator=gen) * 6.0,

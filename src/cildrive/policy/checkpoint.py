@@ -34,7 +34,7 @@ from cildrive.core.io import atomic_path
 from cildrive.core.provenance import code_version
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
-from cildrive.policy.config import ModelConfig, Precision
+from cildrive.policy.config import ModelConfig, Precision, Resize
 from cildrive.policy.network import BRANCH_OF_PURPOSE, NUM_BRANCHES, BranchedPolicy
 
 FORMAT = "cildrive-checkpoint"
@@ -173,6 +173,17 @@ def _excerpt(value: Any, limit: int = 60, *, quote: bool = True) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def stored_config(cfg: Any) -> Any:
+    """A checkpoint's training config with the values of keys added since it was saved:
+    ``model.resize`` is ``float`` (the resize before the key existed), whatever a new
+    config's default is. Anything not a mapping is returned as it is, for the caller to
+    refuse."""
+    if not isinstance(cfg, dict) or not isinstance(cfg.get("model"), dict) \
+            or "resize" in cfg["model"]:
+        return cfg
+    return {**cfg, "model": {**cfg["model"], "resize": Resize.FLOAT.value}}
+
+
 def checkpoint_model_config(ck: dict[str, Any], file: str = "<checkpoint>"
                             ) -> tuple[ModelConfig, Precision]:
     """The network's config (``config.model``) and precision (``config.train.precision``).
@@ -184,7 +195,7 @@ def checkpoint_model_config(ck: dict[str, Any], file: str = "<checkpoint>"
     try:
         if not isinstance(cfg, dict):
             raise CildriveError("must be a mapping")
-        model = build(ModelConfig, cfg.get("model", {}), "model.")
+        model = build(ModelConfig, stored_config(cfg).get("model", {}), "model.")
         precision = Precision((cfg.get("train") or {}).get("precision", Precision.AUTO.value))
     except (CildriveError, ValueError) as exc:
         raise CheckpointError(f"its config is not valid here: {exc}", file=file,

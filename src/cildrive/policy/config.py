@@ -28,6 +28,16 @@ class Decode(enum.StrEnum):
     EXPECTATION = "expectation"  # the probability-weighted mean of the class centres
 
 
+class Resize(enum.StrEnum):
+    """How a camera frame is brought to the network's input size
+    (:func:`cildrive.policy.preprocess.resize_images`); training and the runtime of one
+    checkpoint use the same one."""
+
+    UINT8 = "uint8"  # torch's integer antialiased bilinear resize: about 6x faster
+    FLOAT = "float"  # the same filter in float32, rounded back to uint8 (checkpoints before
+    # this key; a value differs from uint8's by at most 1, in about 1 pixel in 8)
+
+
 class Precision(enum.StrEnum):
     AUTO = "auto"  # bf16 autocast where the CPU (AVX512-BF16 / AMX) or GPU has it, else fp32
     BF16 = "bf16"
@@ -48,6 +58,7 @@ class ModelConfig:
     speed_input: bool = False  # CILRS: the measured speed joins the image features
     speed_head: bool = False  # CILRS: a head predicts the speed from the image features
     target_speed: bool = False  # each branch also predicts the target speed [m/s]
+    resize: Resize = Resize.UINT8  # camera frame -> input size (a checkpoint without it: float)
 
     def __post_init__(self) -> None:
         _check(bool(self.backbone), "model.backbone", "must name a timm model")

@@ -5,8 +5,9 @@ model is the network of the checkpoint with its branch selection built in:
 
 * input ``image``: float32 (B, 3, h, w), RGB values 0..255 at the network's input size
   (``h`` x ``w``, stored in the metadata). A camera frame (H, W, 3) uint8 is brought there
-  by :func:`cildrive.policy.preprocess.resize_images` (the resize training and the
-  runtime use), then cast to float32; the model normalises it itself.
+  by :func:`cildrive.policy.preprocess.resize_images` with the metadata's ``resize``
+  method (the resize training and the runtime use), then cast to float32; the model
+  normalises it itself.
 * input ``purpose``: int64 (B,), :class:`~cildrive.core.purposes.DrivingPurpose` values; the
   model maps them to branches through the checkpoint's ``branch_of_purpose`` (a constant
   index tensor), so a value outside 0..3 is an error in the runtime.
@@ -59,13 +60,14 @@ SPEED_TOLERANCE_MPS = 1e-3  # max |onnxruntime - PyTorch| of a target speed [m/s
 PARITY_BATCH = 8
 PARITY_SEED = 0
 ONNX_FORMAT = "cildrive-onnx-policy"
-ONNX_FORMAT_VERSION = 1
+ONNX_FORMAT_VERSION = 2  # 2: the metadata names the resize method (``resize``)
 METADATA_KEYS = ("cildrive.format", "cildrive.format_version", "cildrive.version",
                  "checkpoint.code_version", "checkpoint.epoch", "config.name", "config",
-                 "input_height", "input_width", "camera_hw", "speed_input", "decode",
+                 "input_height", "input_width", "resize", "camera_hw", "speed_input", "decode",
                  "steering_bins", "steering_centers_deg", "purpose_order",
                  "branch_of_purpose", "inputs", "outputs")
-_TEXT_KEYS = ("cildrive.format", "cildrive.version", "config.name", "decode")  # stored raw
+# stored raw, not as JSON
+_TEXT_KEYS = ("cildrive.format", "cildrive.version", "config.name", "decode", "resize")
 
 
 class OnnxPolicy(nn.Module):
@@ -212,6 +214,7 @@ def _metadata(ck: dict[str, Any], cfg: Any, bins: Any, names: list[str],
         "cildrive.version": VERSION, "checkpoint.code_version": ck.get("code_version"),
         "checkpoint.epoch": int(ck.get("epoch", 0)), "config.name": ck["config"].get("name"),
         "config": ck["config"], "input_height": m.input_height, "input_width": m.input_width,
+        "resize": m.resize.value,
         "camera_hw": list(ck.get("camera_hw") or (120, 360)),
         "speed_input": m.speed_input, "decode": m.decode.value,
         "steering_bins": bins.to_dict(),

@@ -1,9 +1,10 @@
 """A trained policy ready to drive: camera images and purposes in, steering angles out.
 
 :func:`load_predictor` loads a checkpoint; :meth:`Predictor.predict` resizes the camera
-images exactly as training did (:func:`~cildrive.policy.preprocess.resize_images`), runs
-each sample through its purpose's branch and decodes the steering class distribution
-into a steering-wheel angle by the config's ``model.decode`` (argmax or expectation).
+images exactly as training did (:func:`~cildrive.policy.preprocess.resize_images` with the
+checkpoint's ``model.resize``), runs each sample through its purpose's branch and decodes
+the steering class distribution into a steering-wheel angle by the config's
+``model.decode`` (argmax or expectation).
 It reads nothing but the image, the purpose and (for ``speed_input`` models) the speed.
 A checkpoint trained with ``model.target_speed`` also predicts the target speed of each
 sample's branch (:meth:`Predictor.predict_controls`).
@@ -38,7 +39,9 @@ class Predictor:
         self.model, self.model_config, self.bins = model_from_checkpoint(ck, file)
         _, precision = checkpoint_model_config(ck, file)
         self.device = torch.device(device)
-        self.model.to(self.device)
+        # channels-last: oneDNN's convolutions on a CPU run about twice as fast in it (the
+        # resize hands images over in the same order); logits differ in the last bits only
+        self.model.to(self.device).to(memory_format=torch.channels_last)
         self.decode = Decode(decode) if decode is not None else self.model_config.decode
         # the training config's precision: bf16 autocast where the hardware has it
         self.dtype = autocast_dtype(precision, self.device)
@@ -72,7 +75,7 @@ class Predictor:
     @torch.inference_mode()
     def _outputs(self, images: np.ndarray, purposes: np.ndarray,
                  speeds_mps: np.ndarray | None) -> dict[str, torch.Tensor]:
-        x = resize_images(images, *self.input_hw).to(self.device)
+        x = resize_images(images, *self.input_hw, self.model_config.resize).to(self.device)
         p = torch.as_tensor(np.asarray(purposes, dtype=np.int64).reshape(-1),
                             device=self.device)
         speed = None

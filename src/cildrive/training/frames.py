@@ -22,6 +22,7 @@ from tqdm import tqdm
 from cildrive.core.errors import DatasetError
 from cildrive.data.provenance import episodes_digest
 from cildrive.data.reader import Dataset, open_dataset
+from cildrive.policy.config import Resize
 from cildrive.policy.preprocess import resize_images
 
 CHUNK_FRAMES = 512  # images read and resized at a time
@@ -50,16 +51,17 @@ class FrameTable:
 
 def load_frames(paths: Sequence[str | os.PathLike[str]], input_hw: tuple[int, int], *,
                 max_memory_gb: float = 16.0, progress: bool = True,
-                target_speed: bool = False) -> FrameTable:
-    """Load and resize every committed frame of ``paths`` (see the module docstring);
-    ``target_speed`` also loads the expert's target-speed labels (a file without them is
-    refused, naming it)."""
+                target_speed: bool = False, resize: Resize | str = Resize.UINT8
+                ) -> FrameTable:
+    """Load and resize (by ``resize``, the model's) every committed frame of ``paths``
+    (see the module docstring); ``target_speed`` also loads the expert's target-speed
+    labels (a file without them is refused, naming it)."""
     datasets = _open_distinct(paths)
     try:
         if target_speed:
             for d in datasets:  # before any image is read
                 d.require("target_speed_label_mps")
-        return _load(datasets, input_hw, max_memory_gb, progress, target_speed)
+        return _load(datasets, input_hw, max_memory_gb, progress, target_speed, Resize(resize))
     finally:
         for d in datasets:
             d.close()
@@ -109,7 +111,8 @@ def describe_sources(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, 
 
 
 def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: float,
-          progress: bool, target_speed: bool = False) -> FrameTable:
+          progress: bool, target_speed: bool = False, resize: Resize = Resize.UINT8
+          ) -> FrameTable:
     total = sum(d.num_frames for d in datasets)
     h, w = input_hw
     need_gb = total * 3 * h * w / 1e9
@@ -138,7 +141,8 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
                 cols["target"].append(d.field("target_speed_label_mps").astype(np.float32))
             for start in range(0, d.num_frames, CHUNK_FRAMES):
                 stop = min(start + CHUNK_FRAMES, d.num_frames)
-                images[at + start:at + stop] = resize_images(d.images(slice(start, stop)), h, w)
+                images[at + start:at + stop] = resize_images(d.images(slice(start, stop)), h, w,
+                                                                 resize)
                 bar.update(stop - start)
             sources.append(source_of(d))
             at += d.num_frames

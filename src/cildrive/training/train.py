@@ -48,7 +48,7 @@ from cildrive.data.provenance import (
 )
 from cildrive.data.reader import open_dataset
 from cildrive.policy.bins import SteeringBins
-from cildrive.policy.checkpoint import checkpoint_provenance, load_checkpoint
+from cildrive.policy.checkpoint import checkpoint_provenance, load_checkpoint, stored_config
 from cildrive.policy.device import autocast, autocast_dtype, pick_device
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import SPEED_SCALE_MPS, BranchedPolicy
@@ -142,7 +142,8 @@ def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
     if augment is not None:
         image = _augment(image, augment, colour_jitter)
     batch = {
-        "image": image.to(device, non_blocking=True),
+        "image": image.to(device, non_blocking=True).contiguous(
+            memory_format=torch.channels_last),  # the network's memory order
         "branch": torch.as_tensor(frames.purpose[idx], device=device),  # branch = purpose
         "label": torch.as_tensor(bins.encode(frames.steer_wheel_deg[idx]), device=device),
         "steer": torch.as_tensor(frames.steer_wheel_deg[idx], device=device),
@@ -278,7 +279,7 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
     start_epoch, ck = 0, None
     if resume:
         ck = _resume_state(files.last)
-        stored = load_config(ck["config"])
+        stored = load_config(stored_config(ck["config"]))
         if config is not None and to_plain(config) != to_plain(stored):
             raise ConfigError(f"--resume: {files.last} was trained with another config; "
                               f"resume without --config/--set (or with the same one)")
@@ -302,7 +303,7 @@ def train(data: Sequence[str | os.PathLike[str]], config: TrainConfig | None,
     frames = load_frames(data, (cfg.model.input_height, cfg.model.input_width),
                          max_memory_gb=cfg.data.max_memory_gb,
                          progress=progress and dist.rank == 0,
-                         target_speed=cfg.model.target_speed)
+                         target_speed=cfg.model.target_speed, resize=cfg.model.resize)
     train_eps, val_eps = split_episodes(frames.num_episodes, cfg.data.val_fraction,
                                         cfg.train.seed)
     provenance = _data_provenance(data, cfg, ck)
@@ -330,7 +331,8 @@ def _train(frames: FrameTable, train_eps: np.ndarray, val_eps: np.ndarray, cfg: 
         files.write_json("data_report.json", report)
         files.write_config(cfg)
 
-    model = BranchedPolicy(cfg.model).to(device)
+    # channels-last, as the runtime runs it: oneDNN's convolutions are faster so on a CPU
+    model = BranchedPolicy(cfg.model).to(device).to(memory_format=torch.channels_last)
     if cfg.train.init_from and ck is None:
         _init_weights(model, cfg.train.init_from)
     global_batch = cfg.optim.batch_size
