@@ -85,6 +85,9 @@ def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
         logits = model(resize_images(images, 16, 48, cfg.resize),
                        torch.as_tensor(purposes))["logits"]
     assert cfg.resize == Resize.UINT8  # a new checkpoint records the config's default
+    # the predictor runs the network with its batch norms folded into the convolutions
+    assert any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in pred.model.modules())
     torch.testing.assert_close(pred.logits(images, purposes), logits.float())
     angles = pred.predict(images, purposes)
     np.testing.assert_allclose(angles, bins.decode(logits, cfg.decode).numpy(),

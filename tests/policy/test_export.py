@@ -16,7 +16,7 @@ from cildrive.core.errors import CheckpointError, CildriveError
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.data.reader import Dataset
 from cildrive.policy.bins import SteeringBins
-from cildrive.policy.checkpoint import save_checkpoint
+from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
 from cildrive.policy.export import PROB_TOLERANCE, export_onnx, read_metadata
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
@@ -93,7 +93,7 @@ def test_the_onnx_model_is_the_network_in_fp32_whatever_the_training_precision(
     x = resize_images(images, 16, 48)
     got = session.run(["probs"], {"image": x.float().numpy(), "purpose": purposes})[0]
     model = BranchedPolicy(pred.model_config)
-    model.load_state_dict(pred.model.state_dict())
+    model.load_state_dict(load_checkpoint(bf16)["model"])  # (the predictor's is folded)
     with torch.no_grad():
         ref = torch.softmax(model.eval()(x, torch.as_tensor(purposes))["logits"], -1)
     assert np.abs(got - ref.numpy()).max() <= TOLERANCE
