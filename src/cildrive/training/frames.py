@@ -32,7 +32,7 @@ CHUNK_FRAMES = 512  # images read and resized at a time
 class FrameTable:
     """Every frame of the given datasets, in file order."""
 
-    images: torch.Tensor  # (N, 3, h, w) uint8, at the network's input size
+    images: torch.Tensor  # (N, 3, h, w) uint8, at the network's input size, channels-last
     purpose: np.ndarray  # (N,) int64 DrivingPurpose values
     steer_wheel_deg: np.ndarray  # (N,) float32, the expert's clean label
     speed_mps: np.ndarray  # (N,) float32
@@ -111,8 +111,7 @@ def describe_sources(paths: Sequence[str | os.PathLike[str]]) -> list[dict[str, 
 
 
 def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: float,
-          progress: bool, target_speed: bool = False, resize: Resize = Resize.UINT8
-          ) -> FrameTable:
+          progress: bool, target_speed: bool, resize: Resize) -> FrameTable:
     total = sum(d.num_frames for d in datasets)
     h, w = input_hw
     need_gb = total * 3 * h * w / 1e9
@@ -126,7 +125,9 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
     empty = [str(d.path) for d in datasets if d.num_frames == 0]
     if empty:
         raise DatasetError("no committed frames", file=empty[0], key="episodes")
-    images = torch.empty((total, 3, h, w), dtype=torch.uint8)
+    # channels-last, as resize_images gives them and the network takes them: the chunks
+    # below and every batch drawn from the table are then plain copies
+    images = torch.empty((total, 3, h, w), dtype=torch.uint8, memory_format=torch.channels_last)
     cols: dict[str, list[np.ndarray]] = {"purpose": [], "steer": [], "speed": [], "ep": [],
                                          "target": []}
     sources, at, ep_base = [], 0, 0

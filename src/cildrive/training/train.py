@@ -142,8 +142,9 @@ def make_batch(frames: FrameTable, idx: np.ndarray, bins: SteeringBins,
     if augment is not None:
         image = _augment(image, augment, colour_jitter)
     batch = {
+        # the network's memory order (the frame table's already: then no copy)
         "image": image.to(device, non_blocking=True).contiguous(
-            memory_format=torch.channels_last),  # the network's memory order
+            memory_format=torch.channels_last),
         "branch": torch.as_tensor(frames.purpose[idx], device=device),  # branch = purpose
         "label": torch.as_tensor(bins.encode(frames.steer_wheel_deg[idx]), device=device),
         "steer": torch.as_tensor(frames.steer_wheel_deg[idx], device=device),
