@@ -77,7 +77,7 @@ class GeneralistPlan:
     scenes: int = 60  # generated expert scenes (lots and tracks; seeds 0.. of each kind)
     lot_share: float = 2 / 3  # of them parking lots (shorter episodes, harder), rest tracks
     episodes_per_scene: int = 3  # expert episodes per generated scene
-    builtin_episodes: int = 16  # expert episodes on each built-in scene
+    builtin_episodes: int = 60  # expert episodes on each built-in scene
     route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
     noise_probability: float = 0.5  # share of expert episodes with steering noise
     collect_seed: int = 0  # root seed of the expert data; DAgger round k uses seed + k
@@ -87,7 +87,7 @@ class GeneralistPlan:
     dagger_rounds: int = 2
     dagger_scenes: int = 30  # new generated scenes per round (the same lot share)
     dagger_episodes_per_scene: int = 3
-    dagger_builtin_episodes: int = 8  # per built-in scene and round
+    dagger_builtin_episodes: int = 30  # per built-in scene and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
     dagger_samples: int | None = 120_000  # frames drawn per fine-tuning epoch (None: all)
     batch_size: int = 8  # vehicles driven together
