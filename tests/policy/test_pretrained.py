@@ -3,6 +3,8 @@ command that takes ``--checkpoint``, small, and carrying its recipe and benchmar
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -52,3 +54,39 @@ def test_an_unknown_shipped_name_lists_the_shipped_ones() -> None:
         load_checkpoint("pretrained:nope")
     assert str(err.value).startswith("pretrained:nope: no shipped checkpoint of that name; "
                                      "shipped: pretrained:generalist")
+
+
+def _doc_rows(text: str, heading: str) -> dict[str, list[str]]:
+    """The first Markdown table after ``heading``: its first cell -> its cells."""
+    rest = text.split(heading, 1)[1]
+    rows: dict[str, list[str]] = {}
+    for line in rest.splitlines():
+        if line.startswith("|"):
+            cells = [c.strip() for c in line.strip("|").split("|")]
+            if not set(cells[0]) <= {"-"}:
+                rows[cells[0]] = cells
+        elif rows:
+            break
+    return rows
+
+
+def test_the_docs_quote_the_benchmark_rows_the_checkpoint_carries() -> None:
+    """docs/generalization.md's and the README's tables of the shipped checkpoint are the
+    rows its recipe recorded: re-shipping without updating them fails here."""
+    rows = {r["split"]: r for r in load_checkpoint("pretrained:generalist")["recipe"]["benchmark"]}
+    root = Path(__file__).resolve().parents[2]
+    doc = _doc_rows((root / "docs" / "generalization.md").read_text(),
+                    "### The benchmark row of `pretrained:generalist`")
+    assert set(rows) <= set(doc)
+    for split, r in rows.items():
+        cells = doc[split]
+        assert int(cells[1]) == r["runs"], split
+        assert cells[2] == f"{r['success_pct']:.1f}", split
+        assert cells[3] == f"{r['crashes_per_100']:.1f}", split
+        assert cells[4] == f"{r['route_deviations_per_100']:.1f}", split
+        assert cells[5] == f"{100 * r['command_accuracy']:.1f} %", split
+        assert cells[6] == f"{r['driving_score']:.1f}", split
+    readme = _doc_rows((root / "README.md").read_text(), "## Driving where it never trained")
+    assert readme["unseen generated layouts"][1] == f"{rows['unseen-layout']['success_pct']:.1f} %"
+    assert readme["built-in layouts in unseen dressings"][1] == \
+        f"{rows['unseen-appearance']['success_pct']:.1f} %"
