@@ -251,7 +251,7 @@ class DriveBatch:
         for i in indices:
             route = self.routes[i]
             assert route is not None
-            s = self.progress_m[i]
+            s = float(self.progress_m[i])
             self.progress_m[i], self.lateral_m[i] = route.project(
                 xy[i], s - PROGRESS_BACK_WINDOW_M, s + reach + PROGRESS_AHEAD_WINDOW_M
             )
