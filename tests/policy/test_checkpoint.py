@@ -34,6 +34,22 @@ def frames(path: Path, n: int = 6) -> tuple[np.ndarray, np.ndarray]:
     return f["image"][:n], f["purpose"][:n].astype(np.int64)
 
 
+TOLERANCE = {"fp32": {}, "bf16": {"rtol": 1.6e-2, "atol": 1e-2}}
+"""How close the predictor and the plain network agree in each precision: in bf16 the
+folded batch norms round differently from the unfolded ones (about 3e-3 in a logit)."""
+
+
+def in_precision(run: Path, dst: Path, precision: str, *, drop_resize: bool = False) -> Path:
+    """A copy of a run's checkpoint that runs in ``precision`` (optionally saved as before
+    ``model.resize`` existed), so that a check does not depend on this CPU's bf16 support."""
+    ck = torch.load(run / "best.pt", weights_only=True)
+    ck["config"]["train"]["precision"] = precision
+    if drop_resize:
+        del ck["config"]["model"]["resize"]  # as every checkpoint before the key was
+    torch.save(ck, dst)
+    return dst
+
+
 def test_save_then_load_gives_identical_outputs(tmp_path: Path) -> None:
     cfg = load_config("cpu", [*TINY_SET, "model.branching=networks"])
     torch.manual_seed(3)
@@ -72,14 +88,16 @@ def test_a_trained_checkpoint_loads_with_weights_only_and_describes_itself(
     assert all(torch.equal(weights["model"][k], v) for k, v in ck["model"].items())
 
 
-def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
-                                                        tiny_dataset: Path) -> None:
-    pred = load_predictor(tiny_run / "best.pt")
+@pytest.mark.parametrize("precision", ["fp32", "bf16"])
+def test_the_predictor_is_the_network_on_resized_frames(
+        tiny_run: Path, tiny_dataset: Path, tmp_path: Path, precision: str) -> None:
+    path = in_precision(tiny_run, tmp_path / "ck.pt", precision)
+    pred = load_predictor(path)
     assert pred.camera_hw == (32, 96) and pred.input_hw == (16, 48)
     images, purposes = frames(tiny_dataset)
-    model, cfg, bins = model_from_checkpoint(load_checkpoint(tiny_run / "best.pt"))
-    # the predictor runs in the training config's precision (bf16 autocast where the
-    # hardware has it), so the reference does too
+    model, cfg, bins = model_from_checkpoint(load_checkpoint(path))
+    # the predictor runs in the checkpoint's precision, so the reference does too
+    assert (pred.dtype == torch.bfloat16) == (precision == "bf16")
     with torch.no_grad(), torch.autocast("cpu", dtype=pred.dtype or torch.float32,
                                          enabled=pred.dtype is not None):
         logits = model(resize_images(images, 16, 48, cfg.resize),
@@ -88,30 +106,27 @@ def test_the_predictor_is_the_network_on_resized_frames(tiny_run: Path,
     # the predictor runs the network with its batch norms folded into the convolutions
     assert any(isinstance(m, torch.nn.BatchNorm2d) for m in model.modules())
     assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in pred.model.modules())
-    torch.testing.assert_close(pred.logits(images, purposes), logits.float())
+    own = pred.logits(images, purposes)
+    torch.testing.assert_close(own, logits.float(), **TOLERANCE[precision])
     angles = pred.predict(images, purposes)
-    np.testing.assert_allclose(angles, bins.decode(logits, cfg.decode).numpy(),
-                               atol=1e-4)
+    np.testing.assert_allclose(angles, bins.decode(own, cfg.decode).numpy(), atol=1e-4)
 
 
 def test_a_checkpoint_saved_before_model_resize_keeps_the_float_resize(
         tiny_run: Path, tiny_dataset: Path, tmp_path: Path) -> None:
-    ck = torch.load(tiny_run / "best.pt", weights_only=True)
-    del ck["config"]["model"]["resize"]  # as every checkpoint before the key was
-    torch.save(ck, tmp_path / "old.pt")
-    old, new = load_predictor(tmp_path / "old.pt"), load_predictor(tiny_run / "best.pt")
+    old = load_predictor(in_precision(tiny_run, tmp_path / "old.pt", "fp32", drop_resize=True))
+    new = load_predictor(in_precision(tiny_run, tmp_path / "new.pt", "fp32"))
     assert old.model_config.resize == Resize.FLOAT and new.model_config.resize == Resize.UINT8
     images, purposes = frames(tiny_dataset)
     model, cfg, _ = model_from_checkpoint(load_checkpoint(tmp_path / "old.pt"))
     assert cfg.resize == Resize.FLOAT
-    with torch.no_grad(), torch.autocast("cpu", dtype=old.dtype or torch.float32,
-                                         enabled=old.dtype is not None):
+    with torch.no_grad():
         on_float = model(resize_images(images, 16, 48, "float"),
                          torch.as_tensor(purposes))["logits"]
-    torch.testing.assert_close(old.logits(images, purposes), on_float.float())
-    # the two resizes really differ, so the check above could fail
-    assert not torch.equal(resize_images(images, 16, 48, "float"),
-                           resize_images(images, 16, 48, "uint8"))
+    torch.testing.assert_close(old.logits(images, purposes), on_float)
+    # the two resizes give other logits, so the check above could fail
+    with pytest.raises(AssertionError):
+        torch.testing.assert_close(new.logits(images, purposes), on_float)
 
 
 def rewrite(src: Path, dst: Path, **changes: object) -> Path:
