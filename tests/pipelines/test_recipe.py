@@ -13,17 +13,23 @@ import torch
 
 from cildrive.cli.main import main
 from cildrive.core.errors import CildriveError
+from cildrive.data.reader import Dataset
 from cildrive.pipelines.recipe import (
     FULL,
     PLAN_FILE,
     QUICK,
     GeneralistPlan,
+    dressed_builtins,
     parse_plan_setting,
     run_generalist,
     sim_settings,
+    training_dressings,
 )
 from cildrive.policy.checkpoint import load_checkpoint
+from cildrive.rollout.suite import SUITES
 from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS
+from cildrive.sim.scene_io import load_scene
+from cildrive.sim.variants import MATERIAL_PAIRS
 
 TOY = dataclasses.replace(QUICK, scenes=2, dagger_scenes=1, lot_share=0.5, overrides=(
     "data.val_fraction=0.2", "model.input_height=24", "model.input_width=72",
@@ -89,6 +95,29 @@ def test_the_study_keys_change_what_is_driven() -> None:
     assert fixed["randomize_appearance"] is False and fixed["start_mode"].value == "anywhere"
 
 
+def test_the_built_ins_are_dressed_only_in_pairs_no_suite_drives(tmp_path: Path) -> None:
+    for base, own, n in (("narrow_track", ("asphalt", "grass"), 11),
+                         ("parking_lot", ("asphalt", "concrete"), 12)):
+        pairs = training_dressings(base)
+        driven = {(sc.road, sc.offroad) for suite in SUITES.values()
+                  for split in suite.splits for sc in split.scenes
+                  if sc.kind == "redressed" and sc.base == base}
+        assert len(driven) >= 8 and not driven & set(pairs)  # test and validation ones
+        assert own not in {(str(r), str(o)) for r, o in pairs}
+        assert len(pairs) == len(set(pairs)) == n and set(pairs) <= set(MATERIAL_PAIRS)
+    plan = GeneralistPlan(builtin_dressings=2)
+    paths = dressed_builtins(plan, tmp_path)
+    assert len(paths) == 4
+    first = [Path(p).read_bytes() for p in paths]
+    assert [Path(p).read_bytes() for p in dressed_builtins(plan, tmp_path)] == first
+    road, off = training_dressings("parking_lot")[1]
+    lot = load_scene(paths[3])
+    assert lot.name == f"parking_lot_{road}_on_{off}" and lot.ground.offroad == off
+    assert {r.material for r in lot.roads} == {road}
+    assert dressed_builtins(GeneralistPlan(builtin_dressings=0), tmp_path) == ()
+    assert dressed_builtins(GeneralistPlan(randomize_appearance=False), tmp_path) == ()
+
+
 def _stop_at_training(line: str) -> None:
     if line.startswith("[2/"):
         raise KeyboardInterrupt
@@ -121,8 +150,13 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
                                                            "narrow_track": [0, 0]}
     assert stages["collect_dagger1"]["generator_seeds"] == {"parking_lot": [1, 1]}
     names = sorted(p.name for p in (out / "data").iterdir())
-    assert names == ["dagger1_builtin.h5", "dagger1_generated.h5", "expert_builtin.h5",
-                     "expert_generated.h5"]
+    assert names == ["dagger1_builtin.h5", "dagger1_dressed.h5", "dagger1_generated.h5",
+                     "expert_builtin.h5", "expert_dressed.h5", "expert_generated.h5"]
+    dressed = [f"{b}_{r}_on_{o}" for b in ("narrow_track", "parking_lot")
+               for r, o in training_dressings(b)[:1]]
+    assert sorted(p.stem for p in (out / "scenes").iterdir()) == dressed
+    with Dataset(out / "data" / "expert_dressed.h5") as ds:
+        assert sorted(ds.scene_names) == dressed
     ck = load_checkpoint(out / "generalist.pt")
     assert "optimizer" not in ck and ck["recipe"]["plan"]["scenes"] == 2
     assert ck["recipe"]["stages"]["train_round1"]["best"].endswith("best.pt")

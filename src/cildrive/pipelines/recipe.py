@@ -4,11 +4,14 @@ Stages, each written under ``DIR`` and skipped when a rerun finds it done (so an
 interrupted recipe continues where it stopped; ``DIR/recipe.json`` records the plan and
 which stages are done):
 
-1. **expert data** (``data/expert_generated.h5``, ``data/expert_builtin.h5``): the
+1. **expert data** (``data/expert_generated.h5``, ``data/expert_builtin.h5``,
+   ``data/expert_dressed.h5``): the
    expert drives ``scenes`` generated scenes, ``lot_share`` of them parking lots and the
    rest narrow tracks (generator seeds ``0 ..`` of each kind, each redressed in materials
-   drawn from its seed: ``any-materials``) and the
-   two built-in scenes, from starts anywhere on the road graph, through at least two
+   drawn from its seed: ``any-materials``), the
+   two built-in scenes, and the built-in layouts in up to ``builtin_dressings`` other
+   dressings each (``scenes/*.yaml``; never one a benchmark suite drives:
+   :func:`training_dressings`), from starts anywhere on the road graph, through at least two
    intersections, under random day or dusk light per episode, with steering noise in a
    share of the episodes;
 2. **train** the ``generalist`` config on it (``train/round0``);
@@ -50,10 +53,14 @@ from cildrive.pipelines.benchmark import BenchmarkRequest, run_benchmark
 from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
 from cildrive.rollout.collect import CollectRequest, collect
 from cildrive.rollout.settings import COLLECTION_SEEDS
-from cildrive.rollout.suite import get_suite
+from cildrive.rollout.suite import get_suite, reserved_dressings
+from cildrive.sim.builtin import builtin_scene
 from cildrive.sim.camera import AppearanceStyle
 from cildrive.sim.config import StartMode
 from cildrive.sim.generator import VALIDATION_GENERATOR_SEEDS, GeneratedSpec
+from cildrive.sim.scene import GroundMaterial
+from cildrive.sim.scene_io import dump_scene
+from cildrive.sim.variants import MATERIAL_PAIRS, redress
 from cildrive.training.config import load_config
 from cildrive.training.train import train
 
@@ -78,6 +85,8 @@ class GeneralistPlan:
     lot_share: float = 2 / 3  # of them parking lots (shorter episodes, harder), rest tracks
     episodes_per_scene: int = 3  # expert episodes per generated scene
     builtin_episodes: int = 60  # expert episodes on each built-in scene
+    builtin_dressings: int = 12  # other dressings of each built-in layout (at most; below)
+    builtin_dressing_episodes: int = 5  # expert episodes per dressing
     route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
     noise_probability: float = 0.5  # share of expert episodes with steering noise
     collect_seed: int = 0  # root seed of the expert data; DAgger round k uses seed + k
@@ -88,6 +97,7 @@ class GeneralistPlan:
     dagger_scenes: int = 30  # new generated scenes per round (the same lot share)
     dagger_episodes_per_scene: int = 3
     dagger_builtin_episodes: int = 30  # per built-in scene and round
+    dagger_builtin_dressing_episodes: int = 2  # per dressing of a built-in and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
     dagger_samples: int | None = 120_000  # frames drawn per fine-tuning epoch (None: all)
     batch_size: int = 8  # vehicles driven together
@@ -103,7 +113,9 @@ class GeneralistPlan:
         counts = (self.scenes, self.episodes_per_scene, self.batch_size, self.workers)
         if min(counts) < 1 or min(self.builtin_episodes, self.dagger_rounds,
                                   self.dagger_scenes, self.dagger_episodes_per_scene,
-                                  self.dagger_builtin_episodes) < 0:
+                                  self.dagger_builtin_episodes, self.builtin_dressings,
+                                  self.builtin_dressing_episodes,
+                                  self.dagger_builtin_dressing_episodes) < 0:
             raise CildriveError("recipe: scene, episode, batch and worker counts must be "
                                 "at least 1 (DAgger and built-in counts at least 0)")
         if self.route_length_m <= 0 or not 0 <= self.noise_probability <= 1 \
@@ -145,12 +157,43 @@ class GeneralistPlan:
 
 FULL = GeneralistPlan()
 QUICK = GeneralistPlan(scenes=3, episodes_per_scene=1, builtin_episodes=1,
+                       builtin_dressings=1, builtin_dressing_episodes=1,
+                       dagger_builtin_dressing_episodes=1,
                        route_length_m=30.0, epochs=1, dagger_rounds=1,
                        dagger_scenes=2, lot_share=0.5, dagger_episodes_per_scene=1,
                        dagger_builtin_episodes=1, dagger_epochs=1, batch_size=2,
                        workers=1, dagger_samples=None,
                        overrides=("data.val_fraction=0.2",), benchmark_runs_scale=0.0,
                        validation_runs_scale=0.01, validation_splits=("trained",))
+
+
+def training_dressings(base: str) -> tuple[tuple[GroundMaterial, GroundMaterial], ...]:
+    """The (road, offroad) pairs the recipe may redress the built-in layout ``base`` in:
+    every pair of :data:`~cildrive.sim.variants.MATERIAL_PAIRS` but its own materials and
+    those any benchmark suite redresses it in (test and validation), in that fixed order.
+    So ``unseen-appearance`` stays unseen: it drives the layout in dressings it never
+    trained in, as CARLA's benchmarks test in weathers disjoint from the training ones."""
+    scene = builtin_scene(base)
+    own = {(r.material, scene.ground.offroad) for r in scene.roads}
+    reserved = reserved_dressings(base)
+    return tuple(p for p in MATERIAL_PAIRS if p not in reserved and p not in own)
+
+
+def dressed_builtins(plan: GeneralistPlan, folder: Path) -> tuple[str, ...]:
+    """The scene files of the built-ins in the plan's first ``builtin_dressings`` training
+    dressings each (:func:`training_dressings`), written to ``folder`` (the same bytes on
+    every call); () when the plan has none or turns appearance randomisation off."""
+    if not plan.randomize_appearance:
+        return ()
+    paths: list[str] = []
+    for base in BUILTIN:
+        for road, off in training_dressings(base)[:plan.builtin_dressings]:
+            name = f"{base}_{road}_on_{off}"
+            path = folder / f"{name}.yaml"
+            dump_scene(redress(builtin_scene(base), road=road, offroad=off, name=name),
+                       path, force=True)
+            paths.append(str(path))
+    return tuple(paths)
 
 
 def sim_settings(plan: GeneralistPlan) -> dict[str, Any]:
@@ -242,13 +285,15 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
     config = load_config(plan.config, plan.overrides)  # fail before any work
     record = _Record(out, plan, force)
     if force and out.exists():
-        for name in ("data", "train", "validation", "benchmark", PLAN_FILE, "generalist.pt"):
+        for name in ("data", "scenes", "train", "validation", "benchmark", PLAN_FILE,
+                     "generalist.pt"):
             target = out / name
             if target.is_dir():
                 shutil.rmtree(target)
             elif target.exists():
                 target.unlink()
     (out / "data").mkdir(parents=True, exist_ok=True)
+    (out / "scenes").mkdir(exist_ok=True)
     record.save()  # from here on a rerun of the same plan resumes
     rounds = plan.dagger_rounds
     validate = plan.validation_runs_scale > 0
@@ -263,17 +308,22 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         seeds = plan.round_scenes(k)
         per_scene = plan.episodes_per_scene if k == 0 else plan.dagger_episodes_per_scene
         builtin = plan.builtin_episodes if k == 0 else plan.dagger_builtin_episodes
+        per_dressing = (plan.builtin_dressing_episodes if k == 0
+                        else plan.dagger_builtin_dressing_episodes)
         specs = tuple(GeneratedSpec(kind, s, plan.randomize_appearance).text
                       for kind in KINDS for s in seeds[kind])
+        dressed = dressed_builtins(plan, out / "scenes") if per_dressing > 0 else ()
         files = [(out / "data" / f"{name}_generated.h5", specs, per_scene),
-                 (out / "data" / f"{name}_builtin.h5", BUILTIN, builtin)]
-        files = [f for f in files if f[2] > 0]
+                 (out / "data" / f"{name}_builtin.h5", BUILTIN, builtin),
+                 (out / "data" / f"{name}_dressed.h5", dressed, per_dressing)]
+        files = [f for f in files if f[2] > 0 and f[1]]
         data.extend(f[0] for f in files)
         who = "the expert drives" if learner is None else "the policy drives, the expert labels"
         said = ", ".join(f"{len(r)} {kind.replace('_', ' ')}s (seeds {r.start}-{r.stop - 1})"
                          for kind, r in seeds.items() if len(r))
-        say(f"[{next(step)}/{total}] {name}: {who}: {said} x {per_scene} episodes, and "
-            f"{builtin} episodes on each built-in scene")
+        say(f"[{next(step)}/{total}] {name}: {who}: {said} x {per_scene} episodes, "
+            f"{builtin} episodes on each built-in scene, and {per_dressing} on each of "
+            f"{len(dressed)} other dressings of them")
         if record.done(f"collect_{name}"):
             say("      done before; kept")
             return

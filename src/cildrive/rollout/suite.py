@@ -313,6 +313,16 @@ SUITES: dict[str, Suite] = {s.name: s for s in (CILDRIVE_V1, CILDRIVE_V1_VAL, CI
                                                 CILDRIVE_V3_VAL)}
 
 
+def reserved_dressings(base: str) -> frozenset[tuple[GroundMaterial, GroundMaterial]]:
+    """Every (road, offroad) pair in which some split of some suite (test or validation)
+    redresses the built-in layout ``base``: a training set that redresses ``base`` must
+    leave these out, or ``unseen-appearance`` would drive a dressing it trained in."""
+    return frozenset((sc.road, sc.offroad) for suite in SUITES.values()
+                     for split in suite.splits for sc in split.scenes
+                     if sc.kind == "redressed" and sc.base == base
+                     and sc.road is not None and sc.offroad is not None)
+
+
 def get_suite(name: str) -> Suite:
     """A suite by name; ConfigError naming ``--suite`` if there is none."""
     try:
