@@ -184,3 +184,43 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
                  "generated:parking_lot:5", "-o", str(video), "--route-length", "15"]) == 0
     assert video.stat().st_size > 0
     assert torch.load(out / "generalist.pt", weights_only=True)["format"] == "cildrive-checkpoint"
+
+
+def _doc_value(text: str) -> object:
+    """A FULL cell of the plan table as a value: numbers (``120,000``, ``2/3``), booleans,
+    ``none``/``all``/``the config's`` as absent, anything else a name in backticks."""
+    text = text.strip().strip("`")
+    if text in ("none", "all", "the config's"):
+        return None
+    if text in ("true", "false"):
+        return text == "true"
+    if "/" in text:
+        a, b = text.split("/")
+        return float(a) / float(b)
+    try:
+        return float(text.replace(",", ""))
+    except ValueError:
+        return text
+
+
+def test_the_docs_plan_table_is_the_full_plan() -> None:
+    doc = Path(__file__).resolve().parents[2] / "docs" / "generalization.md"
+    table = doc.read_text(encoding="utf-8").split("| plan key | FULL | meaning |", 1)[1]
+    seen: set[str] = set()
+    for line in table.splitlines()[2:]:
+        if not line.startswith("|"):
+            break
+        keys_cell, values_cell = line.split("|")[1:3]
+        keys = [k.strip().strip("`") for k in keys_cell.split(",")]
+        values = values_cell.split(", ")
+        assert len(keys) == len(values), line
+        for key, text in zip(keys, values, strict=True):
+            actual = getattr(FULL, key)
+            actual = None if actual in ((), None) else actual
+            expected = _doc_value(text)
+            if isinstance(actual, (int, float)) and not isinstance(actual, bool):
+                assert expected == pytest.approx(actual), key
+            else:
+                assert expected == actual, key
+            seen.add(key)
+    assert seen == {f.name for f in dataclasses.fields(GeneralistPlan)}
