@@ -14,12 +14,14 @@ import torch
 from cildrive.cli.main import main
 from cildrive.core.errors import CildriveError
 from cildrive.data.reader import Dataset
+from cildrive.expert.driver import ExpertConfig
 from cildrive.pipelines.recipe import (
     FULL,
     PLAN_FILE,
     QUICK,
     GeneralistPlan,
     dressed_builtins,
+    expert_config,
     parse_plan_setting,
     run_generalist,
     sim_settings,
@@ -33,7 +35,7 @@ from cildrive.sim.variants import MATERIAL_PAIRS
 
 TOY = dataclasses.replace(QUICK, scenes=2, dagger_scenes=1, lot_share=0.5, overrides=(
     "data.val_fraction=0.2", "model.input_height=24", "model.input_width=72",
-    "optim.warmup_steps=0"))
+    "optim.warmup_steps=0"), expert_overrides=("avoidance.margin_m=0.7",))
 
 
 def test_plans_keep_off_the_benchmark_seeds() -> None:
@@ -93,6 +95,19 @@ def test_the_study_keys_change_what_is_driven() -> None:
     assert sim_settings(FULL)["randomize_appearance"] is True
     fixed = sim_settings(GeneralistPlan(randomize_appearance=False))
     assert fixed["randomize_appearance"] is False and fixed["start_mode"].value == "anywhere"
+
+
+def test_expert_overrides_set_the_expert_of_every_stage() -> None:
+    plan = parse_plan_setting(FULL, "expert_overrides=avoidance.margin_m=0.9, lookahead_base_m=3")
+    expert = expert_config(plan)
+    assert expert.avoidance is not None and expert.avoidance.margin_m == 0.9
+    assert expert.lookahead_base_m == 3.0
+    assert expert.avoidance.edge_margin_m == expert_config(FULL).avoidance.edge_margin_m
+    assert expert_config(FULL) == ExpertConfig()
+    for text, why in (("avoidance.nope=1", "expert_overrides: .*avoidance.nope: unknown key"),
+                      ("avoidance.margin_m=-1", "expert_overrides: .*margin_m")):
+        with pytest.raises(CildriveError, match=why):
+            GeneralistPlan(expert_overrides=(text,))
 
 
 def test_the_built_ins_are_dressed_only_in_pairs_no_suite_drives(tmp_path: Path) -> None:
@@ -157,6 +172,9 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     assert sorted(p.stem for p in (out / "scenes").iterdir()) == dressed
     with Dataset(out / "data" / "expert_dressed.h5") as ds:
         assert sorted(ds.scene_names) == dressed
+    for name in names:  # the plan's expert drove (or labelled) every file
+        with Dataset(out / "data" / name) as ds:
+            assert ds.metadata["configs"]["expert"]["avoidance"]["margin_m"] == 0.7, name
     ck = load_checkpoint(out / "generalist.pt")
     assert "optimizer" not in ck and ck["recipe"]["plan"]["scenes"] == 2
     assert ck["recipe"]["stages"]["train_round1"]["best"].endswith("best.pt")

@@ -47,8 +47,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cildrive.core.errors import CildriveError
+from cildrive.core.config import apply_override
+from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.io import to_jsonable, write_json
+from cildrive.expert.driver import ExpertConfig
 from cildrive.pipelines.benchmark import BenchmarkRequest, run_benchmark
 from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
 from cildrive.rollout.collect import CollectRequest, collect
@@ -77,6 +79,20 @@ KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance",
              "metrics", "history")  # what the exported checkpoint keeps
 
 
+def expert_config(plan: GeneralistPlan) -> ExpertConfig:
+    """The expert of every stage: :class:`~cildrive.expert.driver.ExpertConfig`'s defaults
+    with the plan's ``expert_overrides`` on top (``avoidance.margin_m=0.9``: dotted keys of
+    the ``expert`` section of a collection config, docs/expert.md); CildriveError naming
+    the key and the reason otherwise."""
+    raw: dict[str, Any] = {}
+    try:
+        for item in plan.expert_overrides:
+            apply_override(raw, item)
+        return ExpertConfig.from_dict(raw)
+    except ConfigError as exc:
+        raise CildriveError(f"recipe: expert_overrides: {exc}") from None
+
+
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class GeneralistPlan:
     """The sizes of each stage; :data:`FULL` and :data:`QUICK` are the shipped plans."""
@@ -85,10 +101,13 @@ class GeneralistPlan:
     lot_share: float = 2 / 3  # of them parking lots (shorter episodes, harder), rest tracks
     episodes_per_scene: int = 3  # expert episodes per generated scene
     builtin_episodes: int = 60  # expert episodes on each built-in scene
-    builtin_dressings: int = 12  # other dressings of each built-in layout (at most; below)
+    # other dressings of each built-in layout (at most; dressed_builtins). 0 in FULL: 12
+    # scored lower on cildrive-v1-val (docs/generalization.md, "Tried and left out")
+    builtin_dressings: int = 0
     builtin_dressing_episodes: int = 5  # expert episodes per dressing
     route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
     noise_probability: float = 0.5  # share of expert episodes with steering noise
+    expert_overrides: tuple[str, ...] = ()  # KEY=VALUE of the expert's ExpertConfig
     collect_seed: int = 0  # root seed of the expert data; DAgger round k uses seed + k
     config: str = "generalist"  # the training config
     overrides: tuple[str, ...] = ()  # --set overrides of it
@@ -137,6 +156,7 @@ class GeneralistPlan:
         if last_seed >= VALIDATION_GENERATOR_SEEDS.start:
             raise CildriveError(f"recipe: generator seeds up to {last_seed} would reach the "
                                 f"reserved seeds from {VALIDATION_GENERATOR_SEEDS.start}")
+        expert_config(self)  # a bad expert override is refused before any work
         if self.collect_seed + self.dagger_rounds not in COLLECTION_SEEDS:
             raise CildriveError(f"recipe: collection seeds must lie in {COLLECTION_SEEDS}")
 
@@ -337,6 +357,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                 noise=learner is None and plan.noise_probability > 0,
                 noise_probability=plan.noise_probability if learner is None else None,
                 route_length_m=plan.route_length_m, progress=progress,
+                expert=expert_config(plan),
                 sim_overrides=sim_settings(plan),
                 checkpoint=str(learner) if learner is not None else None))
             frames += int(summary["frames"])

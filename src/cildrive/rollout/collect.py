@@ -88,9 +88,10 @@ class CollectRequest:
     sim_overrides: dict[str, Any] = field(default_factory=dict)
     checkpoint: str | None = None  # DAgger: this policy drives, the expert labels
     expert_share: float = 0.0  # DAgger: share of episodes the expert drives instead
+    expert: ExpertConfig | None = None  # how the expert drives and labels; None: defaults
     # A whole CollectionConfig (``collect --config``); when given, its sim, expert,
     # purpose and noise sections are used instead of the shorthand fields above
-    # (route_length_m, width, height, sim_overrides, noise, noise_probability).
+    # (route_length_m, width, height, sim_overrides, noise, noise_probability, expert).
     settings: CollectionConfig | None = None
     ray: str | None = None  # a Ray cluster's address (cildrive.rollout.cluster.connect)
 
@@ -129,7 +130,7 @@ def _configs(req: CollectRequest) -> dict[str, Any]:
         route_length_m=req.route_length_m,
         camera=CameraConfig(width=req.width, height=req.height), **req.sim_overrides,
     )
-    return {"sim": sim, "expert": ExpertConfig(), "purpose": PurposeConfig(),
+    return {"sim": sim, "expert": req.expert or ExpertConfig(), "purpose": PurposeConfig(),
             "noise": _noise_config(req)}
 
 
