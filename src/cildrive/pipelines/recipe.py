@@ -341,9 +341,10 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         who = "the expert drives" if learner is None else "the policy drives, the expert labels"
         said = ", ".join(f"{len(r)} {kind.replace('_', ' ')}s (seeds {r.start}-{r.stop - 1})"
                          for kind, r in seeds.items() if len(r))
-        say(f"[{next(step)}/{total}] {name}: {who}: {said} x {per_scene} episodes, "
-            f"{builtin} episodes on each built-in scene, and {per_dressing} on each of "
-            f"{len(dressed)} other dressings of them")
+        also = (f", and {per_dressing} on each of {len(dressed)} other dressings of them"
+                if dressed else "")
+        say(f"[{next(step)}/{total}] {name}: {who}: {said} x {per_scene} episodes, and "
+            f"{builtin} episodes on each built-in scene{also}")
         if record.done(f"collect_{name}"):
             say("      done before; kept")
             return
