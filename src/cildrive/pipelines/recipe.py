@@ -203,8 +203,9 @@ def dressed_builtins(plan: GeneralistPlan, folder: Path) -> tuple[str, ...]:
     """The scene files of the built-ins in the plan's first ``builtin_dressings`` training
     dressings each (:func:`training_dressings`), written to ``folder`` (the same bytes on
     every call); () when the plan has none or turns appearance randomisation off."""
-    if not plan.randomize_appearance:
+    if not plan.randomize_appearance or plan.builtin_dressings == 0:
         return ()
+    folder.mkdir(parents=True, exist_ok=True)
     paths: list[str] = []
     for base in BUILTIN:
         for road, off in training_dressings(base)[:plan.builtin_dressings]:
@@ -313,8 +314,9 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
             elif target.exists():
                 target.unlink()
     (out / "data").mkdir(parents=True, exist_ok=True)
-    (out / "scenes").mkdir(exist_ok=True)
     record.save()  # from here on a rerun of the same plan resumes
+    expert = expert_config(plan)
+    dressed = dressed_builtins(plan, out / "scenes")  # once: every round drives the same
     rounds = plan.dagger_rounds
     validate = plan.validation_runs_scale > 0
     total = (2 + 2 * rounds + ((rounds + 1) if validate else 0)
@@ -332,7 +334,6 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                         else plan.dagger_builtin_dressing_episodes)
         specs = tuple(GeneratedSpec(kind, s, plan.randomize_appearance).text
                       for kind in KINDS for s in seeds[kind])
-        dressed = dressed_builtins(plan, out / "scenes") if per_dressing > 0 else ()
         files = [(out / "data" / f"{name}_generated.h5", specs, per_scene),
                  (out / "data" / f"{name}_builtin.h5", BUILTIN, builtin),
                  (out / "data" / f"{name}_dressed.h5", dressed, per_dressing)]
@@ -342,7 +343,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         said = ", ".join(f"{len(r)} {kind.replace('_', ' ')}s (seeds {r.start}-{r.stop - 1})"
                          for kind, r in seeds.items() if len(r))
         also = (f", and {per_dressing} on each of {len(dressed)} other dressings of them"
-                if dressed else "")
+                if dressed and per_dressing > 0 else "")
         say(f"[{next(step)}/{total}] {name}: {who}: {said} x {per_scene} episodes, and "
             f"{builtin} episodes on each built-in scene{also}")
         if record.done(f"collect_{name}"):
@@ -358,7 +359,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                 noise=learner is None and plan.noise_probability > 0,
                 noise_probability=plan.noise_probability if learner is None else None,
                 route_length_m=plan.route_length_m, progress=progress,
-                expert=expert_config(plan),
+                expert=expert,
                 sim_overrides=sim_settings(plan),
                 checkpoint=str(learner) if learner is not None else None))
             frames += int(summary["frames"])
