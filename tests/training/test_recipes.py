@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import torch
 
-from cildrive.core.errors import DatasetError
+from cildrive.core.errors import ConfigError, DatasetError
 from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.training.config import load_config
-from cildrive.training.frames import load_frames
+from cildrive.training.frames import load_frames, seconds_to_crash
 from cildrive.training.train import _augment, epoch_order, train
 from support import TINY_SET
 
@@ -33,6 +33,44 @@ def test_sqrt_balance_draws_purposes_in_proportion_to_the_root_of_their_counts()
     np.testing.assert_allclose(share, want, atol=0.01)
     again = epoch_order(frames, np.arange(purpose.size), cfg, epoch=0)
     np.testing.assert_array_equal(again, epoch_order(frames, np.arange(purpose.size), cfg, 0))
+
+
+def test_crash_weight_draws_the_last_seconds_before_a_crash_that_much_more_often() -> None:
+    n = 1000
+    purpose = np.zeros(n, dtype=np.int64)  # one purpose: the weights alone decide
+    to_crash = np.full(n, np.inf, dtype=np.float32)
+    to_crash[:50] = np.linspace(0.0, 2.9, 50)  # inside the 3 s window
+    to_crash[50:100] = np.linspace(3.1, 8.0, 50)  # a crashed episode's earlier frames
+    frames: Any = SimpleNamespace(purpose=purpose, to_crash_s=to_crash)
+    base = load_config("cpu", ["data.samples_per_epoch=200000"])
+    plain = epoch_order(frames, np.arange(n), base, epoch=0)
+    cfg = load_config("cpu", ["data.samples_per_epoch=200000", "data.crash_weight=10"])
+    drawn = epoch_order(frames, np.arange(n), cfg, epoch=0)
+    window = np.mean(drawn < 50)
+    np.testing.assert_allclose(window, 500 / (500 + 950), atol=0.01)  # 50 x 10 of 1,450
+    np.testing.assert_allclose(np.mean(plain < 50), 0.05, atol=0.005)
+    np.testing.assert_allclose(np.mean((drawn >= 50) & (drawn < 100)), 50 / 1450, atol=0.005)
+    # weight 1 draws exactly as before the key existed, even without the crash times
+    np.testing.assert_array_equal(
+        plain, epoch_order(SimpleNamespace(purpose=purpose), np.arange(n), base, epoch=0))
+    # with balance none too: a permutation without the key, weighted draws with it
+    none = load_config("cpu", ["data.balance=none", "data.crash_weight=10"])
+    drawn = epoch_order(frames, np.arange(n), none, epoch=0)
+    assert drawn.size == n and np.mean(drawn < 50) > 0.2
+
+
+def test_seconds_to_crash_counts_back_from_each_crashed_episodes_crash_frame() -> None:
+    episode = np.array([0, 0, 0, 1, 1, 1, 2, 2])
+    time_s = np.array([0.0, 0.1, 0.2, 0.0, 0.1, 0.2, 0.0, 0.1])
+    crashed = np.array([0, 0, 0, 0, 0, 1, 0, 1], dtype=np.uint8)
+    got = seconds_to_crash(episode, time_s, crashed)
+    np.testing.assert_allclose(got, [np.inf] * 3 + [0.2, 0.1, 0.0, 0.1, 0.0], atol=1e-6)
+
+
+def test_crash_weight_is_refused_out_of_range_with_its_key() -> None:
+    for bad in ("data.crash_weight=0", "data.crash_weight=-1", "data.crash_window_s=0"):
+        with pytest.raises(ConfigError, match=bad.split("=")[0]):
+            load_config("cpu", [bad])
 
 
 def test_augmentation_jitters_brightness_and_contrast_within_its_bounds() -> None:

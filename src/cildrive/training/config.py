@@ -80,9 +80,15 @@ class DataConfig:
     augment: bool = False  # brightness/contrast jitter per image (off in the paper)
     colour_jitter: float = 0.0  # with augment: each colour channel's gain in 1 +- this
     max_memory_gb: float = 16.0  # refuse to load more images than this into memory
+    # frames in the last crash_window_s seconds before a crash (DAgger data: where the
+    # learner failed) are drawn crash_weight times as often; 1: no change
+    crash_weight: float = 1.0
+    crash_window_s: float = 3.0
 
     def __post_init__(self) -> None:
         in_range(self.val_fraction, "data.val_fraction", low=0, high=1, high_open=True)
+        in_range(self.crash_weight, "data.crash_weight", low=0, low_open=True)
+        positive(self.crash_window_s, "data.crash_window_s")
         positive(self.max_memory_gb, "data.max_memory_gb")
         in_range(self.colour_jitter, "data.colour_jitter", low=0, high=1)
         _check(self.samples_per_epoch is None or self.samples_per_epoch >= 1,

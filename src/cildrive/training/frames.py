@@ -39,6 +39,9 @@ class FrameTable:
     episode: np.ndarray  # (N,) int64, numbered across files from 0
     camera_hw: tuple[int, int]  # the recorded camera size
     target_speed_mps: np.ndarray | None = None  # (N,) float32, the expert's, if asked for
+    # (N,) float32: seconds from the frame to its episode's crash (inf where the episode
+    # did not end in a crash); data.crash_weight draws the last seconds before one more often
+    to_crash_s: np.ndarray | None = None
     sources: list[dict[str, Any]] = field(default_factory=list)  # per file: path, counts
 
     def __len__(self) -> int:
@@ -129,7 +132,7 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
     # below and every batch drawn from the table are then plain copies
     images = torch.empty((total, 3, h, w), dtype=torch.uint8, memory_format=torch.channels_last)
     cols: dict[str, list[np.ndarray]] = {"purpose": [], "steer": [], "speed": [], "ep": [],
-                                         "target": []}
+                                         "target": [], "to_crash": []}
     sources, at, ep_base = [], 0, 0
     with tqdm(total=total, desc="loading frames", unit="frame", disable=not progress) as bar:
         for d in datasets:
@@ -138,6 +141,8 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
             cols["steer"].append(d.field("steer_label_wheel_deg").astype(np.float32))
             cols["speed"].append(d.field("speed_mps").astype(np.float32))
             cols["ep"].append(d.field("episode_index").astype(np.int64) + ep_base)
+            cols["to_crash"].append(seconds_to_crash(d.field("episode_index"),
+                                                     d.field("time_s"), d.field("crashed")))
             if target_speed:
                 cols["target"].append(d.field("target_speed_label_mps").astype(np.float32))
             for start in range(0, d.num_frames, CHUNK_FRAMES):
@@ -154,7 +159,23 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
                       speed_mps=np.concatenate(cols["speed"]),
                       episode=np.concatenate(cols["ep"]), camera_hw=(camera[0], camera[1]),
                       target_speed_mps=np.concatenate(cols["target"]) if target_speed
-                      else None, sources=sources)
+                      else None, sources=sources,
+                      to_crash_s=np.concatenate(cols["to_crash"]))
+
+
+def seconds_to_crash(episode: np.ndarray, time_s: np.ndarray, crashed: np.ndarray
+                     ) -> np.ndarray:
+    """Per frame, the seconds from it to the crash that ended its episode (the frame whose
+    ``crashed`` flag is set), inf in an episode without one. Frames of an episode need
+    not be contiguous or sorted."""
+    out = np.full(episode.shape, np.inf, dtype=np.float32)
+    hit = np.flatnonzero(np.asarray(crashed) != 0)
+    if len(hit):
+        crash_time = dict(zip(episode[hit].tolist(), time_s[hit].tolist(), strict=True))
+        for ep, t in crash_time.items():
+            sel = episode == ep
+            out[sel] = np.maximum(t - time_s[sel], 0.0)
+    return out
 
 
 def split_episodes(num_episodes: int, val_fraction: float, seed: int

@@ -175,17 +175,34 @@ def epoch_order(frames: FrameTable, train_idx: np.ndarray, cfg: TrainConfig,
     """The frames of epoch ``epoch``, in order (a pure function of the seed and epoch)."""
     rng = np.random.default_rng(np.random.SeedSequence([cfg.train.seed, epoch]))
     size = cfg.data.samples_per_epoch or len(train_idx)
-    if cfg.data.balance == Balance.NONE:
+    crash = crash_window(frames, train_idx, cfg)
+    if cfg.data.balance == Balance.NONE and crash is None:
         if size == len(train_idx):
             return rng.permutation(train_idx)
         return rng.choice(train_idx, size=size, replace=size > len(train_idx))
-    purposes = frames.purpose[train_idx]
-    counts = np.bincount(purposes, minlength=len(PURPOSE_ORDER)).astype(np.float64)
-    # each purpose's share of the draws: equal, or in proportion to sqrt(its frames)
-    share = (np.where(counts > 0, 1.0, 0.0) if cfg.data.balance == Balance.PURPOSE
-             else np.sqrt(counts))
-    weight = (share / np.maximum(counts, 1))[purposes]  # a purpose's frames share its share
+    if cfg.data.balance == Balance.NONE:
+        weight = np.ones(len(train_idx))
+    else:
+        purposes = frames.purpose[train_idx]
+        counts = np.bincount(purposes, minlength=len(PURPOSE_ORDER)).astype(np.float64)
+        # each purpose's share of the draws: equal, or in proportion to sqrt(its frames)
+        share = (np.where(counts > 0, 1.0, 0.0) if cfg.data.balance == Balance.PURPOSE
+                 else np.sqrt(counts))
+        weight = (share / np.maximum(counts, 1))[purposes]  # its frames share its share
+    if crash is not None:  # the last seconds before a crash: crash_weight times as often
+        weight = np.where(crash, weight * cfg.data.crash_weight, weight)
     return rng.choice(train_idx, size=size, replace=True, p=weight / weight.sum())
+
+
+def crash_window(frames: FrameTable, idx: np.ndarray, cfg: TrainConfig) -> np.ndarray | None:
+    """Which of the frames ``idx`` lie in the last ``data.crash_window_s`` seconds before
+    their episode's crash, or None where ``data.crash_weight`` is 1 (no reweighting)."""
+    if cfg.data.crash_weight == 1.0:
+        return None
+    if frames.to_crash_s is None:
+        raise DatasetError("data.crash_weight needs each frame's time to its crash; this "
+                           "frame table has none", key="data.crash_weight")
+    return np.asarray(frames.to_crash_s[idx] <= cfg.data.crash_window_s)
 
 
 def data_report(frames: FrameTable, train_idx: np.ndarray, val_idx: np.ndarray,
@@ -327,8 +344,17 @@ def _train(frames: FrameTable, train_eps: np.ndarray, val_eps: np.ndarray, cfg: 
     val_idx = np.flatnonzero(np.isin(frames.episode, val_eps))
     report = data_report(frames, train_idx, val_idx, bins)
     report["data_provenance"] = provenance
+    crash = crash_window(frames, train_idx, cfg)
+    if crash is not None:
+        report["crash_window"] = {"seconds": cfg.data.crash_window_s,
+                                  "weight": cfg.data.crash_weight,
+                                  "train_frames": int(crash.sum())}
     if dist.rank == 0:
         say(format_data_report(report))
+        if crash is not None:
+            say(f"  {int(crash.sum())} training frames lie in the last "
+                f"{cfg.data.crash_window_s:g} s before a crash: drawn "
+                f"{cfg.data.crash_weight:g} times as often")
         files.write_json("data_report.json", report)
         files.write_config(cfg)
 
