@@ -14,6 +14,8 @@ import pytest
 import torch
 
 from cildrive.core.errors import ConfigError, DatasetError
+from cildrive.data.synthetic import synthetic_episode
+from cildrive.data.writer import DatasetWriter
 from cildrive.policy.checkpoint import load_checkpoint
 from cildrive.training.config import load_config
 from cildrive.training.frames import load_frames, seconds_to_crash
@@ -65,6 +67,20 @@ def test_seconds_to_crash_counts_back_from_each_crashed_episodes_crash_frame() -
     crashed = np.array([0, 0, 0, 0, 0, 1, 0, 1], dtype=np.uint8)
     got = seconds_to_crash(episode, time_s, crashed)
     np.testing.assert_allclose(got, [np.inf] * 3 + [0.2, 0.1, 0.0, 0.1, 0.0], atol=1e-6)
+
+
+def test_load_frames_gives_each_frame_its_time_to_its_episodes_crash(tmp_path: Path) -> None:
+    path = tmp_path / "crashes.h5"
+    with DatasetWriter(path, metadata={"configs": {}, "seeds": {}}, image_shape=(32, 96, 3),
+                       scenes=[("s", "name: s\n")]) as w:
+        for r in range(4):  # synthetic runs 1 (and 4, 7, ..) end in a crash on their last frame
+            w.write_episode(synthetic_episode(r, 40, (32, 96, 3)))
+    frames = load_frames([path], (16, 48), progress=False)
+    assert frames.to_crash_s is not None
+    crashed = frames.episode == 1
+    np.testing.assert_allclose(frames.to_crash_s[crashed], np.arange(39, -1, -1) / 10,
+                               atol=1e-5)
+    assert np.isinf(frames.to_crash_s[~crashed]).all()
 
 
 def test_crash_weight_is_refused_out_of_range_with_its_key() -> None:
