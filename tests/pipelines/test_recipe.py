@@ -196,6 +196,17 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
         run_generalist(out, plan=other, progress=False, say=lambda s: None)
     assert json.loads((out / PLAN_FILE).read_text())["plan"]["episodes_per_scene"] == 1
 
+    # a plan that differs only in the benchmark's keys keeps every stage and adds the
+    # benchmark, whose rows the export then carries (a --no-benchmark run, benchmarked)
+    benched = dataclasses.replace(TOY, benchmark_runs_scale=0.01, benchmark_splits=("trained",))
+    more: list[str] = []
+    record = run_generalist(out, plan=benched, progress=False, say=more.append)
+    assert sum("done before; kept" in s for s in more) == 6
+    rows = record["stages"]["benchmark"]["rows"]
+    assert [r["split"] for r in rows] == ["trained"] and rows[0]["runs"] >= 1
+    assert load_checkpoint(out / "generalist.pt")["recipe"]["benchmark"] == rows
+    assert json.loads((out / PLAN_FILE).read_text())["plan"]["benchmark_runs_scale"] == 0.01
+
     # the exported checkpoint drives a generated scene through the CLI
     video = tmp_path / "run.gif"
     assert main(["drive", "--checkpoint", str(out / "generalist.pt"), "--scene",

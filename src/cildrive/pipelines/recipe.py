@@ -75,6 +75,9 @@ KINDS = ("parking_lot", "narrow_track")
 SIM_SETTINGS: dict[str, Any] = {
     "start_mode": StartMode.ANYWHERE, "min_route_intersections": 2,
     "randomize_appearance": True, "appearance_style": AppearanceStyle.DAY_OR_DUSK}
+# plan keys of the benchmark stage alone: a rerun that changes only these keeps every
+# earlier stage and runs the benchmark and the export again (--no-benchmark, then with it)
+BENCHMARK_KEYS = ("benchmark_runs_scale", "benchmark_splits")
 KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance", "epoch",
              "metrics", "history")  # what the exported checkpoint keeps
 
@@ -275,9 +278,13 @@ class _Record:
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise CildriveError(f"{self.path}: unreadable ({exc}); pass --force to start "
                                     f"the recipe over") from None
-            if not same:
+            late = {k: v for k, v in old["plan"].items() if k not in BENCHMARK_KEYS} \
+                == {k: v for k, v in plan_dict.items() if k not in BENCHMARK_KEYS}
+            if not same and not late:
                 raise CildriveError(f"{self.path}: {out} holds a recipe run with another "
                                     f"plan; pass --force to start over, or another --out")
+            if not same:  # only the benchmark's keys differ: every earlier stage stands
+                stages = {k: v for k, v in stages.items() if k not in ("benchmark", "export")}
             self.data["stages"] = stages
         elif out.exists() and any(out.iterdir()) and not force:
             raise CildriveError(f"--out: {out} is not empty and holds no recipe run; pass "
