@@ -29,7 +29,7 @@ point() {  # point NAME SCENES [extra recipe flags...]
   local ds=$(( n < 40 ? n : 40 )) de=$(( 40 / n > 1 ? 40 / n : 1 ))
   log "$name: $n scenes x $(( 200 / n )) episodes"
   python -m cildrive recipe generalist --out "$O/$name" --no-progress \
-    --plan scenes="$n" --plan episodes_per_scene=$(( 200 / n )) --plan builtin_episodes=8 --plan builtin_dressings=0 \
+    --plan scenes="$n" --plan episodes_per_scene=$(( 200 / n )) --plan builtin_episodes=8 --plan builtin_dressings=0 --plan overrides= \
     --plan epochs=3 --plan dagger_rounds=1 --plan dagger_reuse_scenes=true \
     --plan dagger_scenes=$ds --plan dagger_episodes_per_scene=$de \
     --plan dagger_builtin_episodes=4 --plan dagger_samples=60000 \

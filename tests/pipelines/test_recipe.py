@@ -247,7 +247,9 @@ def test_the_docs_plan_table_is_the_full_plan() -> None:
             actual = getattr(FULL, key)
             actual = None if actual in ((), None) else actual
             expected = _doc_value(text)
-            if isinstance(actual, (int, float)) and not isinstance(actual, bool):
+            if isinstance(actual, tuple):  # a one-item list: its item in backticks
+                assert (expected,) == actual, key
+            elif isinstance(actual, (int, float)) and not isinstance(actual, bool):
                 assert expected == pytest.approx(actual), key
             else:
                 assert expected == actual, key

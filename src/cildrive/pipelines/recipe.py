@@ -113,7 +113,10 @@ class GeneralistPlan:
     expert_overrides: tuple[str, ...] = ()  # KEY=VALUE of the expert's ExpertConfig
     collect_seed: int = 0  # root seed of the expert data; DAgger round k uses seed + k
     config: str = "generalist"  # the training config
-    overrides: tuple[str, ...] = ()  # --set overrides of it
+    # --set overrides of it. FULL draws the last 3 s before each crash 10 times as often
+    # (DAgger's labelled failures): 92.1 against 88.8 % on cildrive-v1-val
+    # (docs/generalization.md, "Crashes drawn more often"); QUICK and the demo keep 1
+    overrides: tuple[str, ...] = ("data.crash_weight=10",)
     epochs: int | None = None  # None: the config's
     dagger_rounds: int = 2
     dagger_scenes: int = 30  # new generated scenes per round (the same lot share)
