@@ -140,9 +140,10 @@ def _load(datasets: list[Dataset], input_hw: tuple[int, int], max_memory_gb: flo
             cols["purpose"].append(d.field("purpose").astype(np.int64))
             cols["steer"].append(d.field("steer_label_wheel_deg").astype(np.float32))
             cols["speed"].append(d.field("speed_mps").astype(np.float32))
-            cols["ep"].append(d.field("episode_index").astype(np.int64) + ep_base)
-            cols["to_crash"].append(seconds_to_crash(d.field("episode_index"),
-                                                     d.field("time_s"), d.field("crashed")))
+            episode = d.field("episode_index").astype(np.int64)
+            cols["ep"].append(episode + ep_base)
+            cols["to_crash"].append(seconds_to_crash(episode, d.field("time_s"),
+                                                     d.field("crashed")))
             if target_speed:
                 cols["target"].append(d.field("target_speed_label_mps").astype(np.float32))
             for start in range(0, d.num_frames, CHUNK_FRAMES):
@@ -168,14 +169,13 @@ def seconds_to_crash(episode: np.ndarray, time_s: np.ndarray, crashed: np.ndarra
     """Per frame, the seconds from it to the crash that ended its episode (the frame whose
     ``crashed`` flag is set), inf in an episode without one. Frames of an episode need
     not be contiguous or sorted."""
-    out = np.full(episode.shape, np.inf, dtype=np.float32)
-    hit = np.flatnonzero(np.asarray(crashed) != 0)
-    if len(hit):
-        crash_time = dict(zip(episode[hit].tolist(), time_s[hit].tolist(), strict=True))
-        for ep, t in crash_time.items():
-            sel = episode == ep
-            out[sel] = np.maximum(t - time_s[sel], 0.0)
-    return out
+    episode = np.asarray(episode, dtype=np.int64)
+    if episode.size == 0:
+        return np.zeros(0, dtype=np.float32)
+    crash_time = np.full(int(episode.max()) + 1, np.inf)  # per episode; inf: no crash
+    hit = np.asarray(crashed) != 0
+    crash_time[episode[hit]] = time_s[hit]
+    return np.maximum(crash_time[episode] - time_s, 0.0).astype(np.float32)
 
 
 def split_episodes(num_episodes: int, val_fraction: float, seed: int
