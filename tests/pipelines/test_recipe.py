@@ -207,6 +207,24 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     assert load_checkpoint(out / "generalist.pt")["recipe"]["benchmark"] == rows
     assert json.loads((out / PLAN_FILE).read_text())["plan"]["benchmark_runs_scale"] == 0.01
 
+    # one more DAgger round: rounds 0 and 1 stand, round 2 runs, the choice is made again
+    longer = dataclasses.replace(benched, dagger_rounds=2)
+    more = []
+    record = run_generalist(out, plan=longer, progress=False, say=more.append)
+    assert sum("done before; kept" in s for s in more) == 6
+    stages = record["stages"]
+    assert {"collect_dagger2", "train_round2", "validate_round2", "select", "benchmark",
+            "export"} <= set(stages)
+    assert stages["collect_dagger2"]["generator_seeds"] == {"parking_lot": [2, 2]}
+    with open(out / "train" / "round2" / "config.yaml", encoding="utf-8") as f:
+        assert "round1" in f.read()  # fine-tuned from round 1
+    # and back to one round: its stages stand, round 2's are forgotten, nothing is driven
+    fewer: list[str] = []
+    record = run_generalist(out, plan=benched, progress=False, say=fewer.append)
+    assert sum("done before; kept" in s for s in fewer) == 6
+    assert not any(k.endswith("2") for k in record["stages"])
+    assert record["stages"]["select"]["round"] in (0, 1)
+
     # the exported checkpoint drives a generated scene through the CLI
     video = tmp_path / "run.gif"
     assert main(["drive", "--checkpoint", str(out / "generalist.pt"), "--scene",

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import shutil
 import time
@@ -51,7 +52,7 @@ from cildrive.core.config import apply_override
 from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.io import to_jsonable, write_json
 from cildrive.expert.driver import ExpertConfig
-from cildrive.pipelines.benchmark import BenchmarkRequest, run_benchmark
+from cildrive.pipelines.benchmark import REPORT_NAME, BenchmarkRequest, run_benchmark
 from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
 from cildrive.rollout.collect import CollectRequest, collect
 from cildrive.rollout.settings import COLLECTION_SEEDS
@@ -78,6 +79,9 @@ SIM_SETTINGS: dict[str, Any] = {
 # plan keys of the benchmark stage alone: a rerun that changes only these keeps every
 # earlier stage and runs the benchmark and the export again (--no-benchmark, then with it)
 BENCHMARK_KEYS = ("benchmark_runs_scale", "benchmark_splits")
+# a rerun that changes dagger_rounds too (more rounds or fewer) keeps the stages of every
+# round both plans share (round k depends on nothing of later rounds) and chooses again
+ROUND_KEYS = ("dagger_rounds",)
 KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance", "epoch",
              "metrics", "history")  # what the exported checkpoint keeps
 
@@ -278,16 +282,21 @@ class _Record:
                 old = json.loads(self.path.read_text(encoding="utf-8"))
                 same = old["plan"] == plan_dict
                 stages = dict(old["stages"])
+                late = _without(old["plan"], BENCHMARK_KEYS) \
+                    == _without(plan_dict, BENCHMARK_KEYS)
+                extended = _without(old["plan"], BENCHMARK_KEYS + ROUND_KEYS) \
+                    == _without(plan_dict, BENCHMARK_KEYS + ROUND_KEYS)
+                shared = min(int(old["plan"]["dagger_rounds"]), plan.dagger_rounds)
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise CildriveError(f"{self.path}: unreadable ({exc}); pass --force to start "
                                     f"the recipe over") from None
-            late = {k: v for k, v in old["plan"].items() if k not in BENCHMARK_KEYS} \
-                == {k: v for k, v in plan_dict.items() if k not in BENCHMARK_KEYS}
-            if not same and not late:
+            if not same and not late and not extended:
                 raise CildriveError(f"{self.path}: {out} holds a recipe run with another "
                                     f"plan; pass --force to start over, or another --out")
-            if not same:  # only the benchmark's keys differ: every earlier stage stands
+            if not same and late:  # only the benchmark's keys differ: every stage stands
                 stages = {k: v for k, v in stages.items() if k not in ("benchmark", "export")}
+            elif not same:  # another round count: the rounds both have stand, then choose
+                stages = {k: v for k, v in stages.items() if _round_of(k) <= shared}
             self.data["stages"] = stages
         elif out.exists() and any(out.iterdir()) and not force:
             raise CildriveError(f"--out: {out} is not empty and holds no recipe run; pass "
@@ -303,6 +312,28 @@ class _Record:
 
     def save(self) -> None:
         write_json(self.path, self.data, indent=1)
+
+
+def _without(plan: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
+    return {k: v for k, v in plan.items() if k not in keys}
+
+
+def _stale_report(folder: Path) -> bool:
+    """Whether ``folder`` holds a finished benchmark report of a stage that recipe.json
+    does not hold (so of a plan before this one): the stage runs again over it. A partial
+    one is resumed instead."""
+    return (folder / REPORT_NAME).exists()
+
+
+def _round_of(stage: str) -> float:
+    """The round a stage of recipe.json belongs to (collect_expert: 0, train_round2: 2,
+    collect_dagger1: 1); infinity for those after every round (select, benchmark, export)."""
+    if stage == "collect_expert":
+        return 0
+    for prefix in ("collect_dagger", "train_round", "validate_round"):
+        if stage.startswith(prefix) and stage[len(prefix):].isdigit():
+            return int(stage[len(prefix):])
+    return math.inf
 
 
 def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FULL,
@@ -416,7 +447,8 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
         report, path = run_benchmark(BenchmarkRequest(
             suite=VALIDATION_SUITE, out_dir=where, checkpoint=checkpoint,
             splits=plan.validation_splits or None, runs_scale=plan.validation_runs_scale,
-            progress=progress, with_expert=False, batch_size=16))
+            progress=progress, with_expert=False, batch_size=16,
+            force=_stale_report(where)))
         rows = [_row_headline(r) for r in report["rows"]]
         info = {"checkpoint": str(checkpoint), "report": str(path), "rows": rows,
                 **_score(rows), "seconds": time.perf_counter() - t}
@@ -462,7 +494,8 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
             report, path = run_benchmark(BenchmarkRequest(
                 suite=BENCHMARK_SUITE, splits=plan.benchmark_splits or None,
                 out_dir=out / "benchmark", checkpoint=best, runs_scale=plan.benchmark_runs_scale,
-                progress=progress, with_expert=False, batch_size=16))
+                progress=progress, with_expert=False, batch_size=16,
+                force=_stale_report(out / "benchmark")))
             bench_rows = [_row_headline(r) for r in report["rows"]]
             record.finish("benchmark", {"report": str(path), "rows": bench_rows,
                                         "comparable": report["comparable"],
