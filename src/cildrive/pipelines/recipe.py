@@ -108,10 +108,12 @@ class GeneralistPlan:
     lot_share: float = 2 / 3  # of them parking lots (shorter episodes, harder), rest tracks
     episodes_per_scene: int = 3  # expert episodes per generated scene
     builtin_episodes: int = 60  # expert episodes on each built-in scene
-    # other dressings of each built-in layout (at most; dressed_builtins). 0 in FULL: 12
-    # scored lower on cildrive-v1-val (docs/generalization.md, "Tried and left out")
-    builtin_dressings: int = 0
-    builtin_dressing_episodes: int = 5  # expert episodes per dressing
+    # other dressings of each built-in layout (at most; dressed_builtins), driven in the
+    # DAgger rounds only in FULL: with the crash weight, 95.8 against 92.1 % on
+    # cildrive-v1-val (docs/generalization.md, "The built-ins' dressings in DAgger");
+    # expert episodes in them (5 each) scored lower ("Tried and left out")
+    builtin_dressings: int = 12
+    builtin_dressing_episodes: int = 0  # expert episodes per dressing
     route_length_m: float = 100.0  # [m] at least; routes run on through 2 intersections
     noise_probability: float = 0.5  # share of expert episodes with steering noise
     expert_overrides: tuple[str, ...] = ()  # KEY=VALUE of the expert's ExpertConfig
@@ -126,7 +128,7 @@ class GeneralistPlan:
     dagger_scenes: int = 30  # new generated scenes per round (the same lot share)
     dagger_episodes_per_scene: int = 3
     dagger_builtin_episodes: int = 30  # per built-in scene and round
-    dagger_builtin_dressing_episodes: int = 2  # per dressing of a built-in and round
+    dagger_builtin_dressing_episodes: int = 4  # per dressing of a built-in and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
     dagger_samples: int | None = 120_000  # frames drawn per fine-tuning epoch (None: all)
     batch_size: int = 8  # vehicles driven together
