@@ -284,20 +284,16 @@ class _Record:
                 old = json.loads(self.path.read_text(encoding="utf-8"))
                 same = old["plan"] == plan_dict
                 stages = dict(old["stages"])
-                late = _without(old["plan"], BENCHMARK_KEYS) \
-                    == _without(plan_dict, BENCHMARK_KEYS)
-                extended = _without(old["plan"], BENCHMARK_KEYS + ROUND_KEYS) \
+                resumable = _without(old["plan"], BENCHMARK_KEYS + ROUND_KEYS) \
                     == _without(plan_dict, BENCHMARK_KEYS + ROUND_KEYS)
                 shared = min(int(old["plan"]["dagger_rounds"]), plan.dagger_rounds)
             except (OSError, ValueError, KeyError, TypeError) as exc:
                 raise CildriveError(f"{self.path}: unreadable ({exc}); pass --force to start "
                                     f"the recipe over") from None
-            if not same and not late and not extended:
+            if not same and not resumable:
                 raise CildriveError(f"{self.path}: {out} holds a recipe run with another "
                                     f"plan; pass --force to start over, or another --out")
-            if not same and late:  # only the benchmark's keys differ: every stage stands
-                stages = {k: v for k, v in stages.items() if k not in ("benchmark", "export")}
-            elif not same:  # another round count: the rounds both have stand, then choose
+            if not same:  # the rounds both plans have stand; select, benchmark, export again
                 stages = {k: v for k, v in stages.items() if _round_of(k) <= shared}
             self.data["stages"] = stages
         elif out.exists() and any(out.iterdir()) and not force:
