@@ -127,7 +127,10 @@ class GeneralistPlan:
     dagger_rounds: int = 2
     dagger_scenes: int = 30  # new generated scenes per round (the same lot share)
     dagger_episodes_per_scene: int = 3
-    dagger_builtin_episodes: int = 30  # per built-in scene and round
+    # per built-in scene and round: 60, not 30, gave the lot's pillar 1 hit in 22 passes
+    # (5 before) and 96.3 against 95.8 % on cildrive-v1-val (docs/generalization.md,
+    # "Twice the built-in episodes in DAgger")
+    dagger_builtin_episodes: int = 60
     dagger_builtin_dressing_episodes: int = 4  # per dressing of a built-in and round
     dagger_epochs: int = 1  # fine-tuning epochs per round
     dagger_samples: int | None = 120_000  # frames drawn per fine-tuning epoch (None: all)
