@@ -23,8 +23,10 @@ from cildrive.pipelines.recipe import (
     dressed_builtins,
     expert_config,
     parse_plan_setting,
+    round0_view,
     run_generalist,
     sim_settings,
+    take_round0,
     training_dressings,
 )
 from cildrive.policy.checkpoint import load_checkpoint
@@ -138,6 +140,74 @@ def _stop_at_training(line: str) -> None:
         raise KeyboardInterrupt
 
 
+def _fake_run(folder: Path, plan: GeneralistPlan, stages: tuple[str, ...]) -> None:
+    """A recipe folder as a finished round 0 leaves it (the files are placeholders)."""
+    (folder / "data").mkdir(parents=True)
+    (folder / "data" / "expert_generated.h5").write_bytes(b"expert data")
+    for sub in ("train", "validation"):
+        (folder / sub / "round0").mkdir(parents=True)
+        (folder / sub / "round0" / "best.pt").write_bytes(b"weights")
+    record = {"collect_expert": {"files": [str(folder / "data" / "expert_generated.h5")],
+                                 "frames": 3},
+              "train_round0": {"best": str(folder / "train" / "round0" / "best.pt")},
+              "validate_round0": {"report": str(folder / "validation" / "round0" / "r.json"),
+                                  "rows": []}}
+    (folder / PLAN_FILE).write_text(json.dumps({
+        "plan": json.loads(json.dumps(dataclasses.asdict(plan))),
+        "stages": {k: record[k] for k in stages}}))
+
+
+def test_round0_is_taken_only_from_a_run_that_agrees_on_what_round0_reads(
+        tmp_path: Path) -> None:
+    plan = json.loads(json.dumps(dataclasses.asdict(TOY)))
+    # the DAgger rounds' and the benchmark's keys may differ; the expert's may not
+    later = {**plan, "dagger_builtin_episodes": 9, "dagger_rounds": 3,
+             "benchmark_runs_scale": 1.0}
+    assert round0_view(later) == round0_view(plan)
+    assert round0_view({**plan, "episodes_per_scene": 2}) != round0_view(plan)
+    # dressings without expert episodes in them are no dressings for round 0
+    assert round0_view({**plan, "builtin_dressings": 12, "builtin_dressing_episodes": 0}) \
+        == round0_view({**plan, "builtin_dressings": 0, "builtin_dressing_episodes": 5})
+
+    src, out = tmp_path / "a", tmp_path / "b"
+    _fake_run(src, TOY, ("collect_expert", "train_round0", "validate_round0"))
+    with pytest.raises(CildriveError, match=r"episodes_per_scene: 1 there, 2 here") as err:
+        take_round0(src, out, {**plan, "episodes_per_scene": 2})
+    assert str(src / PLAN_FILE) in str(err.value)
+    assert not out.exists()  # nothing written before every check passed
+    with pytest.raises(CildriveError, match="is --out itself"):
+        take_round0(src, src, later)
+    with pytest.raises(CildriveError, match="no readable recipe run"):
+        take_round0(tmp_path / "nothing", out, later)
+    (src / "data" / "expert_generated.h5").unlink()
+    with pytest.raises(CildriveError, match="round 0's files are missing"):
+        take_round0(src, out, later)
+    assert not out.exists()
+    half = tmp_path / "half"
+    _fake_run(half, TOY, ("collect_expert",))
+    with pytest.raises(CildriveError, match="round 0 is not finished there"):
+        take_round0(half, out, later)
+
+
+def test_round0_taken_from_another_run_lands_under_out(tmp_path: Path) -> None:
+    src, out = tmp_path / "a", tmp_path / "b"
+    _fake_run(src, TOY, ("collect_expert", "train_round0"))
+    (out / "data").mkdir(parents=True)
+    later = {**json.loads(json.dumps(dataclasses.asdict(TOY))), "dagger_builtin_episodes": 9}
+    stages = take_round0(src, out, later)
+    assert set(stages) == {"collect_expert", "train_round0"}  # what was finished there
+    assert stages["collect_expert"]["files"] == [str(out / "data" / "expert_generated.h5")]
+    assert stages["train_round0"]["best"] == str(out / "train" / "round0" / "best.pt")
+    assert all(v["copied_from"] == str(src) for v in stages.values())
+    assert (out / "data" / "expert_generated.h5").read_bytes() == b"expert data"
+    assert (out / "train" / "round0" / "best.pt").read_bytes() == b"weights"
+    assert not (out / "validation").exists()
+    # the source is untouched, and taking it again (an interrupted copy) replaces the copy
+    assert json.loads((src / PLAN_FILE).read_text())["stages"]["train_round0"]["best"] \
+        == str(src / "train" / "round0" / "best.pt")
+    assert take_round0(src, out, later) == stages
+
+
 @pytest.mark.slow  # collects on 6 scenes, trains twice (about 50 s)
 def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:
@@ -224,6 +294,28 @@ def test_the_recipe_runs_resumes_and_exports(tmp_path: Path,
     assert sum("done before; kept" in s for s in fewer) == 6
     assert not any(k.endswith("2") for k in record["stages"])
     assert record["stages"]["select"]["round"] in (0, 1)
+
+    # a run with other DAgger settings takes this run's round 0 instead of computing it
+    # (through the CLI), and computes its own DAgger round from round 0's policy
+    taken = tmp_path / "g2"
+    assert main(["recipe", "generalist", "--out", str(taken), "--quick", "--no-progress",
+                 "--round0-from", str(out), "--plan", "scenes=2", "--plan", "dagger_scenes=1",
+                 "--plan", "lot_share=0.5", "--plan", "dagger_builtin_episodes=2",
+                 "--plan", "overrides=" + ",".join(TOY.overrides),
+                 "--plan", "expert_overrides=" + ",".join(TOY.expert_overrides)]) == 0
+    said = capsys.readouterr().out
+    assert said.count("done before; kept") == 3 and "taken from" in said
+    stages = json.loads((taken / PLAN_FILE).read_text())["stages"]
+    assert stages["collect_expert"]["copied_from"] == str(out)
+    assert "copied_from" not in stages["collect_dagger1"]
+    assert stages["collect_dagger1"]["generator_seeds"] == {"parking_lot": [1, 1]}
+    for name in ("expert_generated.h5", "expert_builtin.h5", "expert_dressed.h5"):
+        assert (taken / "data" / name).read_bytes() == (out / "data" / name).read_bytes()
+    with open(taken / "train" / "round1" / "config.yaml", encoding="utf-8") as f:
+        assert str(taken / "train" / "round0") in f.read()  # fine-tuned from the copy
+    with Dataset(taken / "data" / "dagger1_builtin.h5") as ds:
+        with Dataset(out / "data" / "dagger1_builtin.h5") as first:
+            assert len(ds.episodes) > len(first.episodes)  # 2 episodes a scene, not 1
 
     # the exported checkpoint drives a generated scene through the CLI
     video = tmp_path / "run.gif"

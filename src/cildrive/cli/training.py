@@ -91,7 +91,8 @@ def cmd_recipe_generalist(args: argparse.Namespace) -> int:
         changes["validation_runs_scale"] = args.validation_runs_scale
     if changes:
         plan = dataclasses.replace(plan, **changes)
-    run_generalist(args.out, plan=plan, force=args.force, progress=not args.no_progress)
+    run_generalist(args.out, plan=plan, force=args.force, progress=not args.no_progress,
+                   round0_from=args.round0_from)
     return 0
 
 
@@ -131,6 +132,11 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--validation-runs-scale", type=float, default=None, metavar="F",
                    help="runs of cildrive-v1-val per round that choose the round to ship "
                         "(default 0.25; 0: no validation, ship the last round)")
+    q.add_argument("--round0-from", default=None, metavar="RUN",
+                   help="take round 0 (the expert data, its training and validation) from "
+                        "the recipe run in folder RUN instead of computing it: its plan "
+                        "must agree with this one on everything round 0 reads (datasets "
+                        "are hard-linked where possible)")
     q.add_argument("--force", action="store_true", help="start over, replacing DIR's run")
     q.add_argument("--no-progress", action="store_true", help="no progress bars")
     q.set_defaults(func=cmd_recipe_generalist)

@@ -82,6 +82,14 @@ BENCHMARK_KEYS = ("benchmark_runs_scale", "benchmark_splits")
 # a rerun that changes dagger_rounds too (more rounds or fewer) keeps the stages of every
 # round both plans share (round k depends on nothing of later rounds) and chooses again
 ROUND_KEYS = ("dagger_rounds",)
+# plan keys that round 0 (the expert data, its training and its validation) never reads:
+# a run may take its round 0 from another run whose plan differs only in these
+# (--round0-from), so that a change of the DAgger rounds costs no new expert data
+LATER_KEYS = BENCHMARK_KEYS + ROUND_KEYS + (
+    "dagger_scenes", "dagger_episodes_per_scene", "dagger_builtin_episodes",
+    "dagger_builtin_dressing_episodes", "dagger_epochs", "dagger_samples",
+    "dagger_reuse_scenes")
+ROUND0_STAGES = ("collect_expert", "train_round0", "validate_round0")
 KEEP_KEYS = ("model", "config", "camera_hw", "steering_bins", "data_provenance", "epoch",
              "metrics", "history")  # what the exported checkpoint keeps
 
@@ -319,6 +327,94 @@ def _without(plan: dict[str, Any], keys: tuple[str, ...]) -> dict[str, Any]:
     return {k: v for k, v in plan.items() if k not in keys}
 
 
+def round0_view(plan: dict[str, Any]) -> dict[str, Any]:
+    """What round 0 reads of a plan (as recipe.json stores it): every key but
+    :data:`LATER_KEYS`, and the expert's dressings as none at all where either of their
+    count or their episodes is 0 (no dressed expert data either way)."""
+    view = _without(plan, LATER_KEYS)
+    if not view.get("builtin_dressings") or not view.get("builtin_dressing_episodes"):
+        view["builtin_dressings"] = view["builtin_dressing_episodes"] = 0
+    return view
+
+
+def _moved(value: Any, old: str, new: str) -> Any:
+    """``value`` (a stage's record) with every path string under folder ``old`` moved
+    under ``new``."""
+    if isinstance(value, dict):
+        return {k: _moved(v, old, new) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_moved(v, old, new) for v in value]
+    if isinstance(value, str) and value.startswith(old + os.sep):
+        return new + value[len(old):]
+    return value
+
+
+def _link_or_copy(src: Path, dst: Path) -> None:
+    """``dst`` as a hard link of ``src`` where the file system allows (no second copy of
+    a multi-GB dataset), else a copy; a ``dst`` already there (a copy interrupted before)
+    is replaced."""
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if dst.exists() or dst.is_symlink():
+        dst.unlink()
+    try:
+        os.link(src, dst)
+    except OSError:
+        shutil.copy2(src, dst)
+
+
+def take_round0(source: str | os.PathLike[str], out: Path,
+                plan_dict: dict[str, Any]) -> dict[str, Any]:
+    """Round 0's finished stages of the recipe run in ``source``, with their files placed
+    in ``out`` (datasets hard-linked where possible, the training and validation folders
+    copied) and their paths moved there; each stage records ``copied_from``. CildriveError
+    naming the folder and the reason when ``source`` holds no finished round 0 or its plan
+    differs from ``plan_dict`` in anything round 0 reads (:func:`round0_view`). Nothing is
+    written before every check has passed."""
+    src = Path(source)
+    path = src / PLAN_FILE
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+        old_plan, stages = dict(old["plan"]), dict(old["stages"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise CildriveError(f"--round0-from: {path}: no readable recipe run there "
+                            f"({exc})") from None
+    if src.resolve() == out.resolve():
+        raise CildriveError(f"--round0-from: {src} is --out itself")
+    missing = [k for k in ROUND0_STAGES[:2] if not isinstance(stages.get(k), dict)]
+    if missing:
+        raise CildriveError(f"--round0-from: {path}: round 0 is not finished there (no "
+                            f"{', '.join(missing)} stage)")
+    a, b = round0_view(old_plan), round0_view(plan_dict)
+    differ = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+    if differ:
+        said = "; ".join(f"{k}: {a.get(k)!r} there, {b.get(k)!r} here" for k in differ)
+        raise CildriveError(f"--round0-from: {path}: its plan differs from this one in what "
+                            f"round 0 reads ({said}); only the DAgger rounds' and the "
+                            f"benchmark's keys may differ")
+    keep = {k: stages[k] for k in ROUND0_STAGES if isinstance(stages.get(k), dict)}
+    # the folder as the source run recorded its paths (as it was named then)
+    before = str(Path(keep["train_round0"]["best"]).parents[2])
+    files = [Path(f) for f in keep["collect_expert"]["files"]]
+    mapped = [src / f.relative_to(before) if str(f).startswith(before + os.sep) else f
+              for f in files]
+    absent = [str(f) for f in mapped if not f.is_file()]
+    folders = [(src / "train" / "round0", out / "train" / "round0")]
+    if "validate_round0" in keep:
+        folders.append((src / "validation" / "round0", out / "validation" / "round0"))
+    absent += [str(d) for d, _ in folders if not d.is_dir()]
+    if absent:
+        raise CildriveError(f"--round0-from: {src}: round 0's files are missing: "
+                            f"{', '.join(absent)}")
+    for f in mapped:
+        _link_or_copy(f, out / "data" / f.name)
+    for d, target in folders:
+        if target.exists():
+            shutil.rmtree(target)
+        shutil.copytree(d, target)
+    return {k: {**_moved(v, before, str(out)), "copied_from": str(src)}
+            for k, v in keep.items()}
+
+
 def _stale_report(folder: Path) -> bool:
     """Whether ``folder`` holds a finished benchmark report of a stage that recipe.json
     does not hold (so of a plan before this one): the stage runs again over it. A partial
@@ -339,9 +435,11 @@ def _round_of(stage: str) -> float:
 
 def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FULL,
                    force: bool = False, progress: bool = True,
-                   say: Callable[[str], None] = print) -> dict[str, Any]:
+                   say: Callable[[str], None] = print,
+                   round0_from: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """Run (or continue) every stage (see the module docstring); returns recipe.json's
-    contents."""
+    contents. ``round0_from``: a recipe run whose round 0 this one takes instead of
+    computing it (:func:`take_round0`), where this run has no round 0 yet."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise CildriveError(f"--out: {out} exists and is not a folder")
@@ -355,6 +453,11 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                 shutil.rmtree(target)
             elif target.exists():
                 target.unlink()
+    if round0_from is not None and not record.done("collect_expert"):
+        (out / "data").mkdir(parents=True, exist_ok=True)
+        taken = take_round0(round0_from, out, record.data["plan"])
+        record.data["stages"].update(taken)
+        say(f"      round 0 ({', '.join(taken)}) taken from {round0_from}")
     (out / "data").mkdir(parents=True, exist_ok=True)
     record.save()  # from here on a rerun of the same plan resumes
     expert = expert_config(plan)
