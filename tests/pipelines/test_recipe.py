@@ -175,6 +175,10 @@ def test_round0_is_taken_only_from_a_run_that_agrees_on_what_round0_reads(
         take_round0(src, out, {**plan, "episodes_per_scene": 2})
     assert str(src / PLAN_FILE) in str(err.value)
     assert not out.exists()  # nothing written before every check passed
+    with pytest.raises(CildriveError, match="episodes_per_scene"):  # nor by the recipe
+        run_generalist(out, plan=dataclasses.replace(TOY, episodes_per_scene=2),
+                       progress=False, say=lambda s: None, round0_from=src)
+    assert not out.exists()
     with pytest.raises(CildriveError, match="is --out itself"):
         take_round0(src, src, later)
     with pytest.raises(CildriveError, match="no readable recipe run"):

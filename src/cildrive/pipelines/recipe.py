@@ -362,14 +362,15 @@ def _link_or_copy(src: Path, dst: Path) -> None:
         shutil.copy2(src, dst)
 
 
-def take_round0(source: str | os.PathLike[str], out: Path,
-                plan_dict: dict[str, Any]) -> dict[str, Any]:
+def take_round0(source: str | os.PathLike[str], out: Path, plan_dict: dict[str, Any],
+                checked: Callable[[], None] = lambda: None) -> dict[str, Any]:
     """Round 0's finished stages of the recipe run in ``source``, with their files placed
     in ``out`` (datasets hard-linked where possible, the training and validation folders
     copied) and their paths moved there; each stage records ``copied_from``. CildriveError
     naming the folder and the reason when ``source`` holds no finished round 0 or its plan
     differs from ``plan_dict`` in anything round 0 reads (:func:`round0_view`). Nothing is
-    written before every check has passed."""
+    written before every check has passed; then ``checked`` is called, and the files are
+    placed."""
     src = Path(source)
     path = src / PLAN_FILE
     try:
@@ -405,6 +406,7 @@ def take_round0(source: str | os.PathLike[str], out: Path,
     if absent:
         raise CildriveError(f"--round0-from: {src}: round 0's files are missing: "
                             f"{', '.join(absent)}")
+    checked()
     for f in mapped:
         _link_or_copy(f, out / "data" / f.name)
     for d, target in folders:
@@ -454,8 +456,11 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
             elif target.exists():
                 target.unlink()
     if round0_from is not None and not record.done("collect_expert"):
-        (out / "data").mkdir(parents=True, exist_ok=True)
-        taken = take_round0(round0_from, out, record.data["plan"])
+        def started() -> None:  # a copy interrupted from here on is made again by a rerun
+            out.mkdir(parents=True, exist_ok=True)
+            record.save()
+
+        taken = take_round0(round0_from, out, record.data["plan"], checked=started)
         record.data["stages"].update(taken)
         say(f"      round 0 ({', '.join(taken)}) taken from {round0_from}")
     (out / "data").mkdir(parents=True, exist_ok=True)
