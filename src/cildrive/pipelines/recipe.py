@@ -395,9 +395,7 @@ def take_round0(source: str | os.PathLike[str], out: Path, plan_dict: dict[str, 
     keep = {k: stages[k] for k in ROUND0_STAGES if isinstance(stages.get(k), dict)}
     # the folder as the source run recorded its paths (as it was named then)
     before = str(Path(keep["train_round0"]["best"]).parents[2])
-    files = [Path(f) for f in keep["collect_expert"]["files"]]
-    mapped = [src / f.relative_to(before) if str(f).startswith(before + os.sep) else f
-              for f in files]
+    mapped = [Path(_moved(str(f), before, str(src))) for f in keep["collect_expert"]["files"]]
     absent = [str(f) for f in mapped if not f.is_file()]
     folders = [(src / "train" / "round0", out / "train" / "round0")]
     if "validate_round0" in keep:
