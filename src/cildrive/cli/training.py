@@ -1,4 +1,5 @@
-"""The training side of the command line: ``train``, ``export`` and ``bench train``.
+"""The training side of the command line: ``train``, ``export``, ``ensemble`` and
+``bench train``.
 
 Kept apart from :mod:`cildrive.cli.main` so that torch is imported only by these commands.
 """
@@ -39,6 +40,21 @@ def cmd_export(args: argparse.Namespace) -> int:
           f"|prob diff| {info['max_abs_prob_diff']:.2e}, argmax agreement "
           f"{100 * info['argmax_agreement']:.1f} %" if info.get("checked") else
           f"wrote {info['path']}")
+    return 0
+
+
+def cmd_ensemble(args: argparse.Namespace) -> int:
+    from cildrive.pipelines.benchmark import measured_rows
+    from cildrive.policy.ensemble import build_ensemble
+
+    benchmarked, rows = measured_rows(args.benchmark) if args.benchmark else (None, None)
+    info = build_ensemble(args.checkpoints, args.out, benchmark_rows=rows,
+                          benchmarked=benchmarked, force=args.force)
+    print(dumps_json(info).rstrip() if args.json else
+          f"wrote {info['path']}: {info['members']} networks, "
+          f"{info['bytes'] / 2**20:.1f} MiB"
+          + (f", with {info['benchmark_rows']} benchmark rows of {args.benchmark}"
+             if rows is not None else ""))
     return 0
 
 
@@ -97,7 +113,8 @@ def cmd_recipe_generalist(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: Any, bench: Any) -> None:
-    """Add ``train``, ``export`` and ``demo`` to ``sub``, and ``train`` to the bench ones."""
+    """Add ``train``, ``export``, ``ensemble``, ``demo`` and ``recipe`` to ``sub``, and
+    ``train`` to the bench ones."""
     q = sub.add_parser("demo", help="collect, train and evaluate end to end; one report")
     q.add_argument("--out", required=True, metavar="DIR", help="the demo's folder")
     q.add_argument("--quick", action="store_true",
@@ -162,6 +179,20 @@ def add_commands(sub: Any, bench: Any) -> None:
     q.add_argument("--no-check", action="store_true", help="skip the onnxruntime parity check")
     q.add_argument("--json", action="store_true")
     q.set_defaults(func=cmd_export)
+
+    q = sub.add_parser("ensemble", help="several checkpoints of one network config as one "
+                       "policy: their steering probabilities averaged (docs/training.md)")
+    q.add_argument("checkpoints", nargs="+", metavar="CHECKPOINT",
+                   help="two or more checkpoints (pretrained:NAME too); the first one's "
+                        "config and recipe become the ensemble's")
+    q.add_argument("-o", "--out", required=True, metavar="FILE", help="the .pt file to write")
+    q.add_argument("--benchmark", default=None, metavar="REPORT",
+                   help="a cildrive benchmark report.json measured on this ensemble (the "
+                        "file written before without it): its policy rows are stored as "
+                        "recipe.benchmark")
+    q.add_argument("--force", action="store_true", help="overwrite an existing file")
+    q.add_argument("--json", action="store_true")
+    q.set_defaults(func=cmd_ensemble)
 
     q = bench.add_parser("train", help="training images per second and inference latency")
     q.add_argument("--config", default="cpu")

@@ -21,7 +21,6 @@ then the expert on the same runs; with ``driver="expert"``, the expert alone. In
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import logging
 import os
@@ -38,7 +37,7 @@ from tqdm import tqdm
 
 from cildrive.core.checks import positive
 from cildrive.core.errors import CildriveError, ConfigError
-from cildrive.core.io import atomic_path, write_json, write_text_atomic
+from cildrive.core.io import atomic_path, file_sha256, write_json, write_text_atomic
 from cildrive.core.provenance import code_version
 from cildrive.policy.checkpoint import resolve_checkpoint
 from cildrive.policy.predictor import Predictor
@@ -106,12 +105,39 @@ def check_leakage(checkpoint: str | os.PathLike[str], splits: Sequence[Split],
     return out
 
 
-def _sha256(path: str | os.PathLike[str]) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
+def row_headline(row: dict[str, Any]) -> dict[str, Any]:
+    """A report row's headline figures (what a checkpoint's ``recipe.benchmark`` keeps)."""
+    keys = ("split", "driver", "runs", "success_pct", "crashes_per_100",
+            "route_deviations_per_100", "timeouts_per_100", "driving_score",
+            "command_accuracy", "route_completion")
+    return {k: row.get(k) for k in keys}
+
+
+def measured_rows(report_file: str | os.PathLike[str]) -> tuple[str, list[dict[str, Any]]]:
+    """The checkpoint a finished benchmark report measured and its policy rows' headlines.
+
+    Refused (:class:`CildriveError`, naming the file and key) when the file is not such a
+    report, measured no checkpoint, or that checkpoint's file no longer has the sha256
+    the report recorded (it was replaced after the benchmark)."""
+    path = Path(report_file)
+    try:
+        report = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise CildriveError(f"{path}: not a readable JSON report: {exc}"[:200]) from None
+    if not isinstance(report, dict) or report.get("schema") != REPORT_SCHEMA:
+        raise CildriveError(f"{path}: schema: not a {REPORT_SCHEMA} report")
+    ck = report.get("checkpoint")
+    if not isinstance(ck, dict) or not isinstance(ck.get("path"), str) \
+            or not isinstance(ck.get("sha256"), str):
+        raise CildriveError(f"{path}: checkpoint: the report measured no checkpoint")
+    rows = report.get("rows")
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise CildriveError(f"{path}: rows: must be a list of rows")
+    file = resolve_checkpoint(ck["path"])
+    if not file.is_file() or file_sha256(file) != ck["sha256"]:
+        raise CildriveError(f"{path}: checkpoint.sha256: {file} is not the file this report "
+                            f"measured (missing or changed since)")
+    return str(file), [row_headline(r) for r in rows if r.get("driver") == "policy"]
 
 
 def _claim_folder(out: Path, state: dict[str, Any], force: bool) -> None:
@@ -262,7 +288,7 @@ def run_benchmark(req: BenchmarkRequest) -> tuple[dict[str, Any], Path]:
     if req.checkpoint is not None:
         predictor = load_policy(req.checkpoint, device=req.device)
         checkpoint_info = dict(predictor.info, path=str(req.checkpoint),
-                               sha256=_sha256(resolve_checkpoint(req.checkpoint)))
+                               sha256=file_sha256(resolve_checkpoint(req.checkpoint)))
     drivers = (["policy", "expert"] if req.with_expert else ["policy"]) \
         if predictor is not None else ["expert"]
     state = {"schema": REPORT_SCHEMA, "suite": suite.name, "suite_version": suite.version,

@@ -52,7 +52,12 @@ from cildrive.core.config import apply_override
 from cildrive.core.errors import CildriveError, ConfigError
 from cildrive.core.io import to_jsonable, write_json
 from cildrive.expert.driver import ExpertConfig
-from cildrive.pipelines.benchmark import REPORT_NAME, BenchmarkRequest, run_benchmark
+from cildrive.pipelines.benchmark import (
+    REPORT_NAME,
+    BenchmarkRequest,
+    row_headline,
+    run_benchmark,
+)
 from cildrive.policy.checkpoint import load_checkpoint, save_checkpoint
 from cildrive.rollout.collect import CollectRequest, collect
 from cildrive.rollout.settings import COLLECTION_SEEDS
@@ -556,7 +561,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
             splits=plan.validation_splits or None, runs_scale=plan.validation_runs_scale,
             progress=progress, with_expert=False, batch_size=16,
             force=_stale_report(where)))
-        rows = [_row_headline(r) for r in report["rows"]]
+        rows = [row_headline(r) for r in report["rows"]]
         info = {"checkpoint": str(checkpoint), "report": str(path), "rows": rows,
                 **_score(rows), "seconds": time.perf_counter() - t}
         record.finish(f"validate_round{k}", info)
@@ -603,7 +608,7 @@ def run_generalist(out_dir: str | os.PathLike[str], *, plan: GeneralistPlan = FU
                 out_dir=out / "benchmark", checkpoint=best, runs_scale=plan.benchmark_runs_scale,
                 progress=progress, with_expert=False, batch_size=16,
                 force=_stale_report(out / "benchmark")))
-            bench_rows = [_row_headline(r) for r in report["rows"]]
+            bench_rows = [row_headline(r) for r in report["rows"]]
             record.finish("benchmark", {"report": str(path), "rows": bench_rows,
                                         "comparable": report["comparable"],
                                         "seconds": time.perf_counter() - t})
@@ -626,13 +631,6 @@ def _score(rows: list[dict[str, Any]]) -> dict[str, float]:
     n = max(len(rows), 1)
     return {"mean_success_pct": sum(float(r["success_pct"]) for r in rows) / n,
             "mean_crashes_per_100": sum(float(r["crashes_per_100"]) for r in rows) / n}
-
-
-def _row_headline(row: dict[str, Any]) -> dict[str, Any]:
-    keys = ("split", "driver", "runs", "success_pct", "crashes_per_100",
-            "route_deviations_per_100", "timeouts_per_100", "driving_score",
-            "command_accuracy", "route_completion")
-    return {k: row.get(k) for k in keys}
 
 
 def export_generalist(checkpoint: str | os.PathLike[str], path: str | os.PathLike[str], *,

@@ -12,16 +12,19 @@ A checkpoint is a dict of plain values and tensors:
 * ``model``: the network's state dict; ``epoch`` (finished epochs), ``metrics`` (the
   validation metrics of that epoch), ``history`` (every epoch's metrics);
 * for resuming: ``optimizer``, ``scheduler``, ``best_metric`` and ``step``;
+* ``ensemble`` (optional): the further networks of an ensemble and what each member
+  came from (:mod:`cildrive.policy.ensemble`); ``model`` is then its first member's;
 * ``data_provenance`` (optional; absent in checkpoints written before it existed): the
   episodes the weights were trained on, by scene content, seed and run
   (:mod:`cildrive.data.provenance`; read it with :func:`read_provenance`).
 
 Files are written atomically (a temporary file, then a rename), so a crash never leaves a
-half-written checkpoint in place of a good one.
+half-written checkpoint in place of a good one, and equal contents give equal bytes.
 """
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 from typing import Any
@@ -30,7 +33,7 @@ import torch
 
 from cildrive.core.config import build
 from cildrive.core.errors import CheckpointError, CildriveError
-from cildrive.core.io import atomic_path
+from cildrive.core.io import write_bytes_atomic
 from cildrive.core.provenance import code_version
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
@@ -73,8 +76,11 @@ def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any]) -> Path
     full = {"format": FORMAT, "format_version": FORMAT_VERSION,
             "code_version": code_version(), "purpose_order": list(PURPOSE_ORDER),
             "branch_of_purpose": dict(BRANCH_OF_PURPOSE), **state}
-    with atomic_path(path) as tmp:
-        torch.save(full, tmp)
+    # through memory: torch names the archive's root folder after the file it writes, so
+    # saving to the (per-process) temporary name would make equal checkpoints differ
+    buffer = io.BytesIO()
+    torch.save(full, buffer)
+    write_bytes_atomic(path, buffer.getvalue())
     return path
 
 
@@ -110,6 +116,9 @@ def load_checkpoint(path: str | os.PathLike[str],
         if key not in ck:
             raise CheckpointError("missing", file=file, key=key)
     _check_contents(ck, file)
+    if "ensemble" in ck:  # several networks (cildrive.policy.ensemble)
+        from cildrive.policy.ensemble import check_ensemble  # it imports this module
+        check_ensemble(ck, file)
     return ck
 
 

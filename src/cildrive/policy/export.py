@@ -51,6 +51,7 @@ from cildrive.core.errors import CheckpointError, CildriveError, ConfigError
 from cildrive.core.io import atomic_path
 from cildrive.core.provenance import VERSION
 from cildrive.policy.checkpoint import branch_index, load_checkpoint, model_from_checkpoint
+from cildrive.policy.ensemble import refuse_ensemble
 from cildrive.policy.network import BranchedPolicy
 
 DEFAULT_OPSET = 17
@@ -113,6 +114,7 @@ def export_onnx(checkpoint: str | os.PathLike[str], onnx_path: str | os.PathLike
         raise ConfigError(f"opset: must be in {MIN_OPSET}..20, got {opset}")
     file = str(Path(checkpoint))
     ck = load_checkpoint(checkpoint)
+    refuse_ensemble(ck, file, "the ONNX export")
     model, cfg, bins = model_from_checkpoint(ck, file)
     wrapper = OnnxPolicy(model.float(), branch_index(ck)).eval()
     speed_input = cfg.speed_input

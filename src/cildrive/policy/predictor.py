@@ -2,7 +2,9 @@
 
 :func:`load_predictor` loads a checkpoint; :meth:`Predictor.predict` resizes the camera
 images exactly as training did (:func:`~cildrive.policy.preprocess.resize_images` with the
-checkpoint's ``model.resize``), runs each sample through its purpose's branch and decodes
+checkpoint's ``model.resize``), runs each sample through its purpose's branch (of every
+member of an ensemble checkpoint, their probabilities averaged:
+:mod:`cildrive.policy.ensemble`) and decodes
 the steering class distribution into a steering-wheel angle by the config's
 ``model.decode`` (argmax or expectation).
 It reads nothing but the image, the purpose and (for ``speed_input`` models) the speed.
@@ -30,6 +32,12 @@ from cildrive.policy.checkpoint import (
 )
 from cildrive.policy.config import Decode
 from cildrive.policy.device import autocast, autocast_dtype
+from cildrive.policy.ensemble import (
+    EnsemblePolicy,
+    ensemble_from_checkpoint,
+    ensemble_size,
+    is_ensemble,
+)
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.preprocess import resize_images
 
@@ -41,7 +49,10 @@ class Predictor:
 
     def __init__(self, ck: dict[str, Any], *, file: str = "<checkpoint>", device: str = "cpu",
                  decode: Decode | None = None):
-        self.model, self.model_config, self.bins = model_from_checkpoint(ck, file)
+        first, self.model_config, self.bins = model_from_checkpoint(ck, file)
+        self.members = ensemble_size(ck)
+        self.model: BranchedPolicy | EnsemblePolicy = (
+            ensemble_from_checkpoint(ck, first, file) if is_ensemble(ck) else first)
         _, precision = checkpoint_model_config(ck, file)
         self.device = torch.device(device)
         fold_batch_norms(self.model)
@@ -65,6 +76,7 @@ class Predictor:
             "precision": str(self.dtype or torch.float32).removeprefix("torch."),
             "val_top1": metrics.get("val_top1"), "code_version": ck.get("code_version"),
             "target_speed": self.model_config.target_speed,
+            "ensemble_members": self.members,
         }
 
     @property
@@ -111,7 +123,7 @@ class Predictor:
         return angles.astype(np.float64), speeds
 
 
-def fold_batch_norms(model: BranchedPolicy) -> None:
+def fold_batch_norms(model: BranchedPolicy | EnsemblePolicy) -> None:
     """Fold each backbone's convolution + batch-norm pairs into single convolutions, in
     place (``model`` in eval mode): the same function up to float rounding, one pass over
     the feature maps fewer per pair (``cil_cnn_m``'s backbone runs 2.4 times as fast). A

@@ -50,6 +50,7 @@ from cildrive.data.reader import open_dataset
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import checkpoint_provenance, load_checkpoint, stored_config
 from cildrive.policy.device import autocast, autocast_dtype, pick_device
+from cildrive.policy.ensemble import refuse_ensemble
 from cildrive.policy.metrics import steering_metrics
 from cildrive.policy.network import SPEED_SCALE_MPS, BranchedPolicy
 from cildrive.training.config import Balance, Branching, TrainConfig, load_config, to_plain
@@ -483,6 +484,7 @@ def _data_provenance(data: Sequence[str | os.PathLike[str]], cfg: TrainConfig,
 def _init_weights(model: torch.nn.Module, path: str) -> None:
     """Start from a checkpoint's weights (fine-tuning, e.g. after a DAgger round)."""
     ck = load_checkpoint(path)
+    refuse_ensemble(ck, str(path), "train.init_from")
     try:
         model.load_state_dict(ck["model"])
     except RuntimeError as exc:
@@ -494,6 +496,7 @@ def _resume_state(last: Path) -> dict[str, Any]:
     if not last.exists():
         raise CheckpointError("--resume: no checkpoint to resume from", file=str(last))
     ck = load_checkpoint(last)
+    refuse_ensemble(ck, str(last), "--resume")
     for key in ("optimizer", "scheduler", "epoch"):
         if key not in ck:
             raise CheckpointError("missing (not a resumable checkpoint)", file=str(last),
