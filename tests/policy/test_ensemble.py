@@ -14,6 +14,7 @@ import torch
 from cildrive.cli.main import main
 from cildrive.core.errors import CheckpointError
 from cildrive.core.io import file_sha256
+from cildrive.pipelines.ensemble import build_ensemble, compose
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.checkpoint import (
     branch_index,
@@ -21,7 +22,6 @@ from cildrive.policy.checkpoint import (
     model_from_checkpoint,
     save_checkpoint,
 )
-from cildrive.policy.ensemble import build_ensemble, compose
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.predictor import load_predictor
 from cildrive.policy.preprocess import resize_images

@@ -45,7 +45,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def cmd_ensemble(args: argparse.Namespace) -> int:
     from cildrive.pipelines.benchmark import measured_rows
-    from cildrive.policy.ensemble import build_ensemble
+    from cildrive.pipelines.ensemble import build_ensemble
 
     benchmarked, rows = measured_rows(args.benchmark) if args.benchmark else (None, None)
     info = build_ensemble(args.checkpoints, args.out, benchmark_rows=rows,

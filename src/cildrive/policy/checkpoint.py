@@ -38,6 +38,7 @@ from cildrive.core.provenance import code_version
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.config import ModelConfig, Precision, Resize
+from cildrive.policy.ensemble import check_ensemble
 from cildrive.policy.network import BRANCH_OF_PURPOSE, NUM_BRANCHES, BranchedPolicy
 
 FORMAT = "cildrive-checkpoint"
@@ -117,7 +118,6 @@ def load_checkpoint(path: str | os.PathLike[str],
             raise CheckpointError("missing", file=file, key=key)
     _check_contents(ck, file)
     if "ensemble" in ck:  # several networks (cildrive.policy.ensemble)
-        from cildrive.policy.ensemble import check_ensemble  # it imports this module
         check_ensemble(ck, file)
     return ck
 
