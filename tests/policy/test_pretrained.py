@@ -31,6 +31,14 @@ def test_the_generalist_is_shipped_small_and_documented_inside() -> None:
     assert recipe["name"] == "generalist" and recipe["plan"]["scenes"] >= 1
     assert recipe["stages"]["collect_expert"]["generator_seeds"]["parking_lot"][0] == 0
     assert ck["data_provenance"] is not None
+    # an ensemble: each member's own recipe and data seeds ride along
+    members = ck["ensemble"]["members"] if "ensemble" in ck else []
+    for m in members:
+        assert m["recipe"]["name"] == "generalist"
+        assert m["recipe"]["stages"]["collect_expert"]["generator_seeds"]["parking_lot"][0] == 0
+    seeds = [m["recipe"]["plan"]["collect_seed"] for m in members]
+    assert len(set(seeds)) == len(seeds)  # members differ in their data, not only in weights
+    assert len(ck["data_provenance"]["datasets"]) >= 2 * len(members)
 
 
 def test_the_generalist_steers_back_towards_the_road() -> None:
