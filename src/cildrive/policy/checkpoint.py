@@ -38,7 +38,7 @@ from cildrive.core.provenance import code_version
 from cildrive.core.purposes import PURPOSE_ORDER
 from cildrive.policy.bins import SteeringBins
 from cildrive.policy.config import ModelConfig, Precision, Resize
-from cildrive.policy.ensemble import check_ensemble
+from cildrive.policy.ensemble import ENSEMBLE_KEY, EnsemblePolicy, check_ensemble, is_ensemble
 from cildrive.policy.network import BRANCH_OF_PURPOSE, NUM_BRANCHES, BranchedPolicy
 
 FORMAT = "cildrive-checkpoint"
@@ -117,7 +117,7 @@ def load_checkpoint(path: str | os.PathLike[str],
         if key not in ck:
             raise CheckpointError("missing", file=file, key=key)
     _check_contents(ck, file)
-    if "ensemble" in ck:  # several networks (cildrive.policy.ensemble)
+    if is_ensemble(ck):  # several networks (cildrive.policy.ensemble)
         check_ensemble(ck, file)
     return ck
 
@@ -216,16 +216,33 @@ def model_from_checkpoint(ck: dict[str, Any], file: str = "<checkpoint>"
                           ) -> tuple[BranchedPolicy, ModelConfig, SteeringBins]:
     """The network (weights loaded, in eval mode), its config and its steering bins."""
     cfg, _precision = checkpoint_model_config(ck, file)
-    model = BranchedPolicy(cfg)
-    try:
-        model.load_state_dict(ck["model"])
-    except (RuntimeError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"weights do not fit the network: {_first_line(exc)}",
-                              file=file, key="model") from None
-    model.eval()
+    model = _network_with(cfg, ck["model"], file, "model", "weights")
     bins = SteeringBins(num_classes=cfg.num_classes,
                         max_steer_wheel_deg=cfg.max_steer_wheel_deg)
     return model, cfg, bins
+
+
+def ensemble_from_checkpoint(ck: dict[str, Any], first: BranchedPolicy,
+                             file: str = "<checkpoint>") -> EnsemblePolicy:
+    """The ensemble of a loaded ensemble checkpoint whose first member is ``first`` (from
+    :func:`model_from_checkpoint`); every further member in eval mode."""
+    members = [first] + [
+        _network_with(first.cfg, state, file, f"{ENSEMBLE_KEY}.models[{i}]",
+                      f"member {i + 2}'s weights")
+        for i, state in enumerate(ck[ENSEMBLE_KEY]["models"])]
+    return EnsemblePolicy(members).eval()
+
+
+def _network_with(cfg: ModelConfig, state: dict[str, Any], file: str, key: str,
+                  what: str) -> BranchedPolicy:
+    """A network of ``cfg`` with weights ``state``, in eval mode, or a CheckpointError."""
+    model = BranchedPolicy(cfg)
+    try:
+        model.load_state_dict(state)
+    except (RuntimeError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"{what} do not fit the network: {_first_line(exc)}",
+                              file=file, key=key) from None
+    return model.eval()
 
 
 def branch_index(ck: dict[str, Any]) -> torch.Tensor:

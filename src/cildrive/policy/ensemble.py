@@ -101,22 +101,6 @@ def check_ensemble(ck: dict[str, Any], file: str) -> None:
                                   key=f"{ENSEMBLE_KEY}.models[{i}]")
 
 
-def ensemble_from_checkpoint(ck: dict[str, Any], first: BranchedPolicy,
-                             file: str) -> EnsemblePolicy:
-    """The ensemble of a loaded checkpoint whose first member is ``first`` (weights loaded)."""
-    members = [first]
-    for i, state in enumerate(ck[ENSEMBLE_KEY]["models"], start=1):
-        net = BranchedPolicy(first.cfg)
-        try:
-            net.load_state_dict(state)
-        except (RuntimeError, TypeError, ValueError) as exc:
-            line = str(exc).strip().splitlines()[0][:80] if str(exc).strip() else "?"
-            raise CheckpointError(f"member {i + 1}'s weights do not fit the network: {line}",
-                                  file=file, key=f"{ENSEMBLE_KEY}.models[{i - 1}]") from None
-        members.append(net.eval())
-    return EnsemblePolicy(members).eval()
-
-
 def refuse_ensemble(ck: dict[str, Any], file: str, what: str) -> None:
     """A :class:`CheckpointError` where ``what`` needs a single network."""
     if is_ensemble(ck):

@@ -27,17 +27,13 @@ from cildrive.core.errors import CheckpointError
 from cildrive.policy.checkpoint import (
     branch_index,
     checkpoint_model_config,
+    ensemble_from_checkpoint,
     load_checkpoint,
     model_from_checkpoint,
 )
 from cildrive.policy.config import Decode
 from cildrive.policy.device import autocast, autocast_dtype
-from cildrive.policy.ensemble import (
-    EnsemblePolicy,
-    ensemble_from_checkpoint,
-    ensemble_size,
-    is_ensemble,
-)
+from cildrive.policy.ensemble import EnsemblePolicy, ensemble_size, is_ensemble
 from cildrive.policy.network import BranchedPolicy
 from cildrive.policy.preprocess import resize_images
 
